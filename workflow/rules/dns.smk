@@ -12,7 +12,8 @@ def dns_args(wildcards):
     return (f"--resolution {s['resolution']} --magic {s['magic']} --device {s['device']}"
             f" --dtype {s['dtype']} --velocity-scale {s['velocity_scale']}"
             f" --output-interval {s['output_interval']} --lub-cutoff {s['lub_cutoff']}"
-            f" --epsilon {s['epsilon']}")
+            f" --epsilon {s['epsilon']} --drift-interval {s['drift_interval']}"
+            + ("" if s["galilean_correction"] else " --no-galilean-correction"))
 
 
 def dns_gpus(wildcards):

@@ -190,6 +190,15 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 0.01
+      drift_interval:
+        description: Interval in t* between removals of the mean particle and fluid momentum (the paper's flux renormalisation); 0 turns it off.
+        type: number
+        minimum: 0
+        default: 1.0
+      galilean_correction:
+        description: Add the Galilean-invariant momentum-exchange correction (Wen et al. 2014); it conserves momentum only to O(u^2), the drift removal takes that out.
+        type: boolean
+        default: true
 
   cfd_dem:
     description: Numerical settings of CFD-DEM (LIGGGHTS + periodic gas solver).

@@ -7,7 +7,10 @@ A run starts from the shared initial particle state (``d = 1``, ``T0 = 1``, zero
 spectra (:func:`hcsflow.spectra.particle_spectra_dataset`, positions in ``d``, velocities in
 ``sqrt(T0)``); it writes the run-output contract of :mod:`hcsflow.output`, plus the diagnostics
 ``fluid_energy_ratio`` (fluid kinetic energy over the particles' initial kinetic energy),
-``momentum_error`` (|fluid + particle momentum| over ``N m sqrt(T0)``) and ``n_collisions``.
+``momentum_error`` (change of fluid + particle momentum + the momentum taken out by drift
+removal, over ``N m sqrt(T0)``) and ``n_collisions``. Drift (mean particle and fluid momentum)
+is removed every ``drift_interval`` t* (the paper's flux renormalisation); the largest amounts
+removed are in the attributes.
 
 Checkpoints (``<out>.ckpt.npz``, written atomically at output times once ``checkpoint_every``
 wall seconds have passed) hold the full lattice and particle state and the record so far; a run
@@ -97,6 +100,7 @@ def run_hcs(
     lub_cutoff: float = DEFAULT_LUB_CUTOFF,
     epsilon: float = DEFAULT_EPSILON,
     galilean: bool = True,
+    drift_interval: float = 1.0,
     checkpoint: str | os.PathLike[str] | None = None,
     checkpoint_every: float = 600.0,
     log: Callable[[str], None] | None = None,
@@ -105,7 +109,8 @@ def run_hcs(
 
     Units: ``t_end``, ``output_interval`` in ``t* = t sqrt(T0)/d``; ``box_length`` in ``d``;
     ``epsilon`` (lubrication roughness) in ``d``; ``lub_cutoff`` in lattice units;
-    ``velocity_scale`` is ``sqrt(T0)`` in lattice units. ValueError names a bad argument.
+    ``velocity_scale`` is ``sqrt(T0)`` in lattice units; ``drift_interval`` (t*, 0 = never)
+    is rounded to a whole number of steps. ValueError names a bad argument.
     """
     say = log or (lambda line: print(line, flush=True))
     units = dns_units(resolution, box_length, re_t0, rho_star, velocity_scale=velocity_scale,
@@ -115,6 +120,10 @@ def run_hcs(
         raise ValueError(f"restitution = {restitution!r} must be in (0, 1]")
     if not (t_end > 0.0 and math.isfinite(t_end)):
         raise ValueError(f"t_end = {t_end!r} must be a finite number > 0")
+    if not (drift_interval >= 0.0 and math.isfinite(drift_interval)):
+        raise ValueError(f"drift_interval = {drift_interval!r} must be a finite number >= 0")
+    drift_every = (0 if drift_interval == 0.0
+                   else max(1, int(round(drift_interval / units.dt_star))))
     n_out = int(math.ceil(t_end / output_interval - 1e-9))
     positions, velocities, source = _initial_state(phi, box_length, seed, replicate, initial)
     u0 = units.velocity_scale
@@ -126,6 +135,7 @@ def run_hcs(
         "resolution": d, "magic": float(magic), "velocity_scale": u0,
         "output_interval": float(output_interval), "lub_cutoff": float(lub_cutoff),
         "epsilon": float(epsilon), "galilean_correction": int(bool(galilean)),
+        "drift_interval": float(drift_interval),
         "dtype": dtype, "device": device, "initial_state": source,
         "n_particles": int(positions.shape[0]),
     }
@@ -134,7 +144,7 @@ def run_hcs(
         (units.n,) * 3, positions * d, velocities * u0, radius=units.radius, nu=units.nu,
         magic=magic, mass=units.mass, inertia=units.inertia, restitution=restitution,
         lub_cutoff=units.lub_cutoff, lub_epsilon=units.epsilon * d, galilean=galilean,
-        dtype=dtype, device=device,
+        drift_every=drift_every, dtype=dtype, device=device,
     )
     t0_lattice = u0 * u0
     e_particles0 = 0.5 * units.mass * float((sim.velocities**2).sum())
@@ -163,7 +173,8 @@ def run_hcs(
         record["T_ratio"].append(temp)
         record["spectra"].append(_spectra(sim, d, u0, box_length))
         record["fluid_energy_ratio"].append(e_fluid / e_particles0)
-        record["momentum_error"].append(float(np.linalg.norm(p_now - p_initial)) / p_scale)
+        record["momentum_error"].append(
+            float(np.linalg.norm(p_now + sim.removed_momentum - p_initial)) / p_scale)
         record["n_collisions"].append(sim.n_collisions)
 
     ckpt = Path(checkpoint) if checkpoint is not None else None
@@ -174,7 +185,8 @@ def run_hcs(
                 raise ValueError(f"checkpoint {ckpt} belongs to a run with other parameters; "
                                  "remove it to start afresh")
             sim.load_state({k: data[k] for k in ("f", "positions", "velocities", "omegas",
-                                                  "step_count", "n_collisions")})
+                                                  "step_count", "n_collisions",
+                                                  "removed_momentum", "drift_log")})
             saved = json.loads(str(data["record"]))
             p_initial = np.asarray(saved.pop("p_initial"))
             for name in ("t_star", "T_ratio", "fluid_energy_ratio", "momentum_error",
@@ -213,6 +225,12 @@ def run_hcs(
     attrs = {**params, **{f"lattice_{k}": v for k, v in units.as_dict().items()
                           if k not in ("resolution", "magic", "velocity_scale")},
              "resumed": int(resumed), "steps": sim.step_count,
+             "drift_every_steps": drift_every, "drift_removals": len(sim.drift_log),
+             "drift_removed_particles_max": max((d[1] for d in sim.drift_log), default=0.0)
+             / p_scale,
+             "drift_removed_fluid_max": max((d[2] for d in sim.drift_log), default=0.0)
+             / p_scale,
+             "drift_units": "N m sqrt(T0)",
              "t_star_units": "d/sqrt(T0)", "fluid": "D3Q19 TRT lattice Boltzmann, periodic",
              "coupling": "link bounce-back, momentum exchange, refill, lubrication, "
                          "hard-sphere collisions"}
@@ -224,7 +242,8 @@ def run_hcs(
                                  "particle kinetic energy"})
     ds["momentum_error"] = ("t_star", np.asarray(record["momentum_error"]),
                             {"units": "1", "long_name": "|P(t) - P(0)| / (N m sqrt(T0)), fluid "
-                             "plus particles"})
+                             "plus particles, plus the momentum taken out by drift "
+                             "removal"})
     ds["n_collisions"] = ("t_star", np.asarray(record["n_collisions"], dtype=np.int64),
                           {"units": "1", "long_name": "collisions since the start"})
     return ds
@@ -260,7 +279,8 @@ def main_run(args: Any) -> int:
         device=args.device, dtype=args.dtype, initial=args.initial, magic=args.magic,
         velocity_scale=args.velocity_scale, output_interval=args.output_interval,
         lub_cutoff=args.lub_cutoff, epsilon=args.epsilon,
-        galilean=not args.no_galilean_correction, checkpoint=ckpt,
+        galilean=not args.no_galilean_correction, drift_interval=args.drift_interval,
+        checkpoint=ckpt,
         checkpoint_every=args.checkpoint_every,
     )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -11,9 +11,11 @@ node per step) with Guo's scheme split into TRT parts: ``u = (j + g/2)/rho``, so
 With float32 storage the moments are summed in float32 and the collision is evaluated in
 float64 (the constants are float64); with float64 storage everything is float64.
 
-The bodies are written out per direction (19 populations) so that numba keeps them in
-registers, and the z loop is split into interior nodes (no wrap-around test) and the two
-boundary planes; every kernel is compiled on first use (``cache=True``), not at import.
+The node update is written once, in plain Python (:func:`stream_collide_node`, per direction
+so that the compiler keeps the 19 populations in registers), and compiled both here and as a
+CUDA device function; the CPU kernels split the z loop into interior nodes (no wrap-around
+test) and the two boundary planes. Every kernel is compiled on first use (``cache=True``), not
+at import.
 """
 
 from __future__ import annotations
@@ -28,6 +30,179 @@ W0 = 1.0 / 3.0
 W1 = 1.0 / 18.0
 W2 = 1.0 / 36.0
 
+def stream_collide_node(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+                        gx, gy, gz, se, so, forced):
+    """Pull-stream and TRT-collide node ``(x, y, z)``; its neighbours' indices are given.
+
+    The one definition of the node update: compiled for the CPU here (:data:`_node_cpu`) and
+    as a CUDA device function in :mod:`.kernels_cuda`. Reads ``f_q(x - c_q)`` from ``f_src``,
+    writes the post-collision populations into ``f_dst``. With ``forced`` (a constant of each
+    kernel, so the compiler drops the other branch), Guo's forcing split into TRT parts with
+    body force density ``g`` and ``se = 1 - lambda_e/2``, ``so = 1 - lambda_o/2``.
+    """
+    f0 = f_src[0, x, y, z]
+    f1 = f_src[1, xm, y, z]
+    f2 = f_src[2, xp, y, z]
+    f3 = f_src[3, x, ym, z]
+    f4 = f_src[4, x, yp, z]
+    f5 = f_src[5, x, y, zm]
+    f6 = f_src[6, x, y, zp]
+    f7 = f_src[7, xm, ym, z]
+    f8 = f_src[8, xp, yp, z]
+    f9 = f_src[9, xm, yp, z]
+    f10 = f_src[10, xp, ym, z]
+    f11 = f_src[11, xm, y, zm]
+    f12 = f_src[12, xp, y, zp]
+    f13 = f_src[13, xm, y, zp]
+    f14 = f_src[14, xp, y, zm]
+    f15 = f_src[15, x, ym, zm]
+    f16 = f_src[16, x, yp, zp]
+    f17 = f_src[17, x, ym, zp]
+    f18 = f_src[18, x, yp, zm]
+    rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+    rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+    jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
+    jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
+    jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
+    inv_rho = 1.0 / rho
+    ug = 0.0
+    if forced:
+        ux = (jx + 0.5 * gx) * inv_rho
+        uy = (jy + 0.5 * gy) * inv_rho
+        uz = (jz + 0.5 * gz) * inv_rho
+        ug = ux * gx + uy * gy + uz * gz
+    else:
+        ux = jx * inv_rho
+        uy = jy * inv_rho
+        uz = jz * inv_rho
+    usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
+    n0 = f0 - lam_e * (f0 - W0 * rho * usq)
+    if forced:
+        n0 = n0 - se * W0 * 3.0 * ug
+    f_dst[0, x, y, z] = n0
+    cu = ux
+    a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
+    na = f1 - a - b
+    nb = f2 - a + b
+    if forced:
+        cg = gx
+        sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W1 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[1, x, y, z] = na
+    f_dst[2, x, y, z] = nb
+    cu = uy
+    a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
+    na = f3 - a - b
+    nb = f4 - a + b
+    if forced:
+        cg = gy
+        sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W1 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[3, x, y, z] = na
+    f_dst[4, x, y, z] = nb
+    cu = uz
+    a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
+    na = f5 - a - b
+    nb = f6 - a + b
+    if forced:
+        cg = gz
+        sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W1 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[5, x, y, z] = na
+    f_dst[6, x, y, z] = nb
+    cu = ux + uy
+    a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
+    na = f7 - a - b
+    nb = f8 - a + b
+    if forced:
+        cg = gx + gy
+        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W2 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[7, x, y, z] = na
+    f_dst[8, x, y, z] = nb
+    cu = ux - uy
+    a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
+    na = f9 - a - b
+    nb = f10 - a + b
+    if forced:
+        cg = gx - gy
+        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W2 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[9, x, y, z] = na
+    f_dst[10, x, y, z] = nb
+    cu = ux + uz
+    a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
+    na = f11 - a - b
+    nb = f12 - a + b
+    if forced:
+        cg = gx + gz
+        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W2 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[11, x, y, z] = na
+    f_dst[12, x, y, z] = nb
+    cu = ux - uz
+    a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
+    na = f13 - a - b
+    nb = f14 - a + b
+    if forced:
+        cg = gx - gz
+        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W2 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[13, x, y, z] = na
+    f_dst[14, x, y, z] = nb
+    cu = uy + uz
+    a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
+    na = f15 - a - b
+    nb = f16 - a + b
+    if forced:
+        cg = gy + gz
+        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W2 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[15, x, y, z] = na
+    f_dst[16, x, y, z] = nb
+    cu = uy - uz
+    a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
+    na = f17 - a - b
+    nb = f18 - a + b
+    if forced:
+        cg = gy - gz
+        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * W2 * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    f_dst[17, x, y, z] = na
+    f_dst[18, x, y, z] = nb
+
+
+_node_cpu = numba.njit(inline="always", cache=True)(stream_collide_node)
+"""The node update compiled for the CPU (inlined into the kernels)."""
+
+
 @numba.njit(parallel=True, cache=True)
 def stream_collide(f_src, f_dst, lam_e, lam_o):
     """Pull-stream and TRT-collide every node, no force (the fluid-only kernel)."""
@@ -38,160 +213,14 @@ def stream_collide(f_src, f_dst, lam_e, lam_o):
         for y in range(ny):
             yp = y + 1 if y + 1 < ny else 0
             ym = y - 1 if y > 0 else ny - 1
-            for z in range(1, nz - 1):
-                f0 = f_src[0, x, y, z]
-                f1 = f_src[1, xm, y, z]
-                f2 = f_src[2, xp, y, z]
-                f3 = f_src[3, x, ym, z]
-                f4 = f_src[4, x, yp, z]
-                f5 = f_src[5, x, y, z - 1]
-                f6 = f_src[6, x, y, z + 1]
-                f7 = f_src[7, xm, ym, z]
-                f8 = f_src[8, xp, yp, z]
-                f9 = f_src[9, xm, yp, z]
-                f10 = f_src[10, xp, ym, z]
-                f11 = f_src[11, xm, y, z - 1]
-                f12 = f_src[12, xp, y, z + 1]
-                f13 = f_src[13, xm, y, z + 1]
-                f14 = f_src[14, xp, y, z - 1]
-                f15 = f_src[15, x, ym, z - 1]
-                f16 = f_src[16, x, yp, z + 1]
-                f17 = f_src[17, x, ym, z + 1]
-                f18 = f_src[18, x, yp, z - 1]
-                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-                rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-                jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-                jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-                jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-                inv_rho = 1.0 / rho
-                ux = jx * inv_rho
-                uy = jy * inv_rho
-                uz = jz * inv_rho
-                usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-                f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq)
-                cu = ux
-                a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-                f_dst[1, x, y, z] = f1 - a - b
-                f_dst[2, x, y, z] = f2 - a + b
-                cu = uy
-                a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-                f_dst[3, x, y, z] = f3 - a - b
-                f_dst[4, x, y, z] = f4 - a + b
-                cu = uz
-                a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-                f_dst[5, x, y, z] = f5 - a - b
-                f_dst[6, x, y, z] = f6 - a + b
-                cu = ux + uy
-                a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-                f_dst[7, x, y, z] = f7 - a - b
-                f_dst[8, x, y, z] = f8 - a + b
-                cu = ux - uy
-                a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-                f_dst[9, x, y, z] = f9 - a - b
-                f_dst[10, x, y, z] = f10 - a + b
-                cu = ux + uz
-                a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-                f_dst[11, x, y, z] = f11 - a - b
-                f_dst[12, x, y, z] = f12 - a + b
-                cu = ux - uz
-                a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-                f_dst[13, x, y, z] = f13 - a - b
-                f_dst[14, x, y, z] = f14 - a + b
-                cu = uy + uz
-                a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-                f_dst[15, x, y, z] = f15 - a - b
-                f_dst[16, x, y, z] = f16 - a + b
-                cu = uy - uz
-                a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-                f_dst[17, x, y, z] = f17 - a - b
-                f_dst[18, x, y, z] = f18 - a + b
+            for z in range(1, nz - 1):  # interior: no wrap-around in z
+                _node_cpu(f_src, f_dst, x, y, z, xm, xp, ym, yp, z - 1, z + 1, lam_e, lam_o,
+                          0.0, 0.0, 0.0, 0.0, 0.0, False)
             for z in (0, nz - 1):
                 zp = z + 1 if z + 1 < nz else 0
                 zm = z - 1 if z > 0 else nz - 1
-                f0 = f_src[0, x, y, z]
-                f1 = f_src[1, xm, y, z]
-                f2 = f_src[2, xp, y, z]
-                f3 = f_src[3, x, ym, z]
-                f4 = f_src[4, x, yp, z]
-                f5 = f_src[5, x, y, zm]
-                f6 = f_src[6, x, y, zp]
-                f7 = f_src[7, xm, ym, z]
-                f8 = f_src[8, xp, yp, z]
-                f9 = f_src[9, xm, yp, z]
-                f10 = f_src[10, xp, ym, z]
-                f11 = f_src[11, xm, y, zm]
-                f12 = f_src[12, xp, y, zp]
-                f13 = f_src[13, xm, y, zp]
-                f14 = f_src[14, xp, y, zm]
-                f15 = f_src[15, x, ym, zm]
-                f16 = f_src[16, x, yp, zp]
-                f17 = f_src[17, x, ym, zp]
-                f18 = f_src[18, x, yp, zm]
-                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-                rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-                jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-                jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-                jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-                inv_rho = 1.0 / rho
-                ux = jx * inv_rho
-                uy = jy * inv_rho
-                uz = jz * inv_rho
-                usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-                f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq)
-                cu = ux
-                a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-                f_dst[1, x, y, z] = f1 - a - b
-                f_dst[2, x, y, z] = f2 - a + b
-                cu = uy
-                a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-                f_dst[3, x, y, z] = f3 - a - b
-                f_dst[4, x, y, z] = f4 - a + b
-                cu = uz
-                a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-                f_dst[5, x, y, z] = f5 - a - b
-                f_dst[6, x, y, z] = f6 - a + b
-                cu = ux + uy
-                a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-                f_dst[7, x, y, z] = f7 - a - b
-                f_dst[8, x, y, z] = f8 - a + b
-                cu = ux - uy
-                a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-                f_dst[9, x, y, z] = f9 - a - b
-                f_dst[10, x, y, z] = f10 - a + b
-                cu = ux + uz
-                a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-                f_dst[11, x, y, z] = f11 - a - b
-                f_dst[12, x, y, z] = f12 - a + b
-                cu = ux - uz
-                a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-                f_dst[13, x, y, z] = f13 - a - b
-                f_dst[14, x, y, z] = f14 - a + b
-                cu = uy + uz
-                a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-                f_dst[15, x, y, z] = f15 - a - b
-                f_dst[16, x, y, z] = f16 - a + b
-                cu = uy - uz
-                a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-                f_dst[17, x, y, z] = f17 - a - b
-                f_dst[18, x, y, z] = f18 - a + b
+                _node_cpu(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+                          0.0, 0.0, 0.0, 0.0, 0.0, False)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -204,164 +233,18 @@ def stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid):
         for y in range(ny):
             yp = y + 1 if y + 1 < ny else 0
             ym = y - 1 if y > 0 else ny - 1
-            for z in range(1, nz - 1):
+            for z in range(1, nz - 1):  # interior: no wrap-around in z
                 if solid[x, y, z]:
                     continue
-                f0 = f_src[0, x, y, z]
-                f1 = f_src[1, xm, y, z]
-                f2 = f_src[2, xp, y, z]
-                f3 = f_src[3, x, ym, z]
-                f4 = f_src[4, x, yp, z]
-                f5 = f_src[5, x, y, z - 1]
-                f6 = f_src[6, x, y, z + 1]
-                f7 = f_src[7, xm, ym, z]
-                f8 = f_src[8, xp, yp, z]
-                f9 = f_src[9, xm, yp, z]
-                f10 = f_src[10, xp, ym, z]
-                f11 = f_src[11, xm, y, z - 1]
-                f12 = f_src[12, xp, y, z + 1]
-                f13 = f_src[13, xm, y, z + 1]
-                f14 = f_src[14, xp, y, z - 1]
-                f15 = f_src[15, x, ym, z - 1]
-                f16 = f_src[16, x, yp, z + 1]
-                f17 = f_src[17, x, ym, z + 1]
-                f18 = f_src[18, x, yp, z - 1]
-                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-                rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-                jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-                jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-                jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-                inv_rho = 1.0 / rho
-                ux = jx * inv_rho
-                uy = jy * inv_rho
-                uz = jz * inv_rho
-                usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-                f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq)
-                cu = ux
-                a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-                f_dst[1, x, y, z] = f1 - a - b
-                f_dst[2, x, y, z] = f2 - a + b
-                cu = uy
-                a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-                f_dst[3, x, y, z] = f3 - a - b
-                f_dst[4, x, y, z] = f4 - a + b
-                cu = uz
-                a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-                f_dst[5, x, y, z] = f5 - a - b
-                f_dst[6, x, y, z] = f6 - a + b
-                cu = ux + uy
-                a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-                f_dst[7, x, y, z] = f7 - a - b
-                f_dst[8, x, y, z] = f8 - a + b
-                cu = ux - uy
-                a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-                f_dst[9, x, y, z] = f9 - a - b
-                f_dst[10, x, y, z] = f10 - a + b
-                cu = ux + uz
-                a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-                f_dst[11, x, y, z] = f11 - a - b
-                f_dst[12, x, y, z] = f12 - a + b
-                cu = ux - uz
-                a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-                f_dst[13, x, y, z] = f13 - a - b
-                f_dst[14, x, y, z] = f14 - a + b
-                cu = uy + uz
-                a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-                f_dst[15, x, y, z] = f15 - a - b
-                f_dst[16, x, y, z] = f16 - a + b
-                cu = uy - uz
-                a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-                f_dst[17, x, y, z] = f17 - a - b
-                f_dst[18, x, y, z] = f18 - a + b
+                _node_cpu(f_src, f_dst, x, y, z, xm, xp, ym, yp, z - 1, z + 1, lam_e, lam_o,
+                          0.0, 0.0, 0.0, 0.0, 0.0, False)
             for z in (0, nz - 1):
                 if solid[x, y, z]:
                     continue
                 zp = z + 1 if z + 1 < nz else 0
                 zm = z - 1 if z > 0 else nz - 1
-                f0 = f_src[0, x, y, z]
-                f1 = f_src[1, xm, y, z]
-                f2 = f_src[2, xp, y, z]
-                f3 = f_src[3, x, ym, z]
-                f4 = f_src[4, x, yp, z]
-                f5 = f_src[5, x, y, zm]
-                f6 = f_src[6, x, y, zp]
-                f7 = f_src[7, xm, ym, z]
-                f8 = f_src[8, xp, yp, z]
-                f9 = f_src[9, xm, yp, z]
-                f10 = f_src[10, xp, ym, z]
-                f11 = f_src[11, xm, y, zm]
-                f12 = f_src[12, xp, y, zp]
-                f13 = f_src[13, xm, y, zp]
-                f14 = f_src[14, xp, y, zm]
-                f15 = f_src[15, x, ym, zm]
-                f16 = f_src[16, x, yp, zp]
-                f17 = f_src[17, x, ym, zp]
-                f18 = f_src[18, x, yp, zm]
-                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-                rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-                jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-                jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-                jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-                inv_rho = 1.0 / rho
-                ux = jx * inv_rho
-                uy = jy * inv_rho
-                uz = jz * inv_rho
-                usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-                f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq)
-                cu = ux
-                a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-                f_dst[1, x, y, z] = f1 - a - b
-                f_dst[2, x, y, z] = f2 - a + b
-                cu = uy
-                a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-                f_dst[3, x, y, z] = f3 - a - b
-                f_dst[4, x, y, z] = f4 - a + b
-                cu = uz
-                a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-                f_dst[5, x, y, z] = f5 - a - b
-                f_dst[6, x, y, z] = f6 - a + b
-                cu = ux + uy
-                a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-                f_dst[7, x, y, z] = f7 - a - b
-                f_dst[8, x, y, z] = f8 - a + b
-                cu = ux - uy
-                a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-                f_dst[9, x, y, z] = f9 - a - b
-                f_dst[10, x, y, z] = f10 - a + b
-                cu = ux + uz
-                a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-                f_dst[11, x, y, z] = f11 - a - b
-                f_dst[12, x, y, z] = f12 - a + b
-                cu = ux - uz
-                a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-                f_dst[13, x, y, z] = f13 - a - b
-                f_dst[14, x, y, z] = f14 - a + b
-                cu = uy + uz
-                a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-                f_dst[15, x, y, z] = f15 - a - b
-                f_dst[16, x, y, z] = f16 - a + b
-                cu = uy - uz
-                a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-                f_dst[17, x, y, z] = f17 - a - b
-                f_dst[18, x, y, z] = f18 - a + b
+                _node_cpu(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+                          0.0, 0.0, 0.0, 0.0, 0.0, False)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -376,220 +259,18 @@ def stream_collide_forced(f_src, f_dst, lam_e, lam_o, gx, gy, gz, solid):
         for y in range(ny):
             yp = y + 1 if y + 1 < ny else 0
             ym = y - 1 if y > 0 else ny - 1
-            for z in range(1, nz - 1):
+            for z in range(1, nz - 1):  # interior: no wrap-around in z
                 if solid[x, y, z]:
                     continue
-                f0 = f_src[0, x, y, z]
-                f1 = f_src[1, xm, y, z]
-                f2 = f_src[2, xp, y, z]
-                f3 = f_src[3, x, ym, z]
-                f4 = f_src[4, x, yp, z]
-                f5 = f_src[5, x, y, z - 1]
-                f6 = f_src[6, x, y, z + 1]
-                f7 = f_src[7, xm, ym, z]
-                f8 = f_src[8, xp, yp, z]
-                f9 = f_src[9, xm, yp, z]
-                f10 = f_src[10, xp, ym, z]
-                f11 = f_src[11, xm, y, z - 1]
-                f12 = f_src[12, xp, y, z + 1]
-                f13 = f_src[13, xm, y, z + 1]
-                f14 = f_src[14, xp, y, z - 1]
-                f15 = f_src[15, x, ym, z - 1]
-                f16 = f_src[16, x, yp, z + 1]
-                f17 = f_src[17, x, ym, z + 1]
-                f18 = f_src[18, x, yp, z - 1]
-                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-                rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-                jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-                jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-                jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-                inv_rho = 1.0 / rho
-                ux = (jx + 0.5 * gx) * inv_rho
-                uy = (jy + 0.5 * gy) * inv_rho
-                uz = (jz + 0.5 * gz) * inv_rho
-                ug = ux * gx + uy * gy + uz * gz
-                usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-                f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq) - se * W0 * 3.0 * ug
-                cu = ux
-                a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-                cg = gx
-                sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W1 * 3.0 * cg
-                f_dst[1, x, y, z] = f1 - a - b + sp + sm
-                f_dst[2, x, y, z] = f2 - a + b + sp - sm
-                cu = uy
-                a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-                cg = gy
-                sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W1 * 3.0 * cg
-                f_dst[3, x, y, z] = f3 - a - b + sp + sm
-                f_dst[4, x, y, z] = f4 - a + b + sp - sm
-                cu = uz
-                a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-                cg = gz
-                sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W1 * 3.0 * cg
-                f_dst[5, x, y, z] = f5 - a - b + sp + sm
-                f_dst[6, x, y, z] = f6 - a + b + sp - sm
-                cu = ux + uy
-                a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-                cg = gx + gy
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[7, x, y, z] = f7 - a - b + sp + sm
-                f_dst[8, x, y, z] = f8 - a + b + sp - sm
-                cu = ux - uy
-                a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-                cg = gx - gy
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[9, x, y, z] = f9 - a - b + sp + sm
-                f_dst[10, x, y, z] = f10 - a + b + sp - sm
-                cu = ux + uz
-                a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-                cg = gx + gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[11, x, y, z] = f11 - a - b + sp + sm
-                f_dst[12, x, y, z] = f12 - a + b + sp - sm
-                cu = ux - uz
-                a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-                cg = gx - gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[13, x, y, z] = f13 - a - b + sp + sm
-                f_dst[14, x, y, z] = f14 - a + b + sp - sm
-                cu = uy + uz
-                a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-                cg = gy + gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[15, x, y, z] = f15 - a - b + sp + sm
-                f_dst[16, x, y, z] = f16 - a + b + sp - sm
-                cu = uy - uz
-                a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-                cg = gy - gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[17, x, y, z] = f17 - a - b + sp + sm
-                f_dst[18, x, y, z] = f18 - a + b + sp - sm
+                _node_cpu(f_src, f_dst, x, y, z, xm, xp, ym, yp, z - 1, z + 1, lam_e, lam_o,
+                          gx, gy, gz, se, so, True)
             for z in (0, nz - 1):
                 if solid[x, y, z]:
                     continue
                 zp = z + 1 if z + 1 < nz else 0
                 zm = z - 1 if z > 0 else nz - 1
-                f0 = f_src[0, x, y, z]
-                f1 = f_src[1, xm, y, z]
-                f2 = f_src[2, xp, y, z]
-                f3 = f_src[3, x, ym, z]
-                f4 = f_src[4, x, yp, z]
-                f5 = f_src[5, x, y, zm]
-                f6 = f_src[6, x, y, zp]
-                f7 = f_src[7, xm, ym, z]
-                f8 = f_src[8, xp, yp, z]
-                f9 = f_src[9, xm, yp, z]
-                f10 = f_src[10, xp, ym, z]
-                f11 = f_src[11, xm, y, zm]
-                f12 = f_src[12, xp, y, zp]
-                f13 = f_src[13, xm, y, zp]
-                f14 = f_src[14, xp, y, zm]
-                f15 = f_src[15, x, ym, zm]
-                f16 = f_src[16, x, yp, zp]
-                f17 = f_src[17, x, ym, zp]
-                f18 = f_src[18, x, yp, zm]
-                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-                rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-                jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-                jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-                jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-                inv_rho = 1.0 / rho
-                ux = (jx + 0.5 * gx) * inv_rho
-                uy = (jy + 0.5 * gy) * inv_rho
-                uz = (jz + 0.5 * gz) * inv_rho
-                ug = ux * gx + uy * gy + uz * gz
-                usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-                f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq) - se * W0 * 3.0 * ug
-                cu = ux
-                a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-                cg = gx
-                sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W1 * 3.0 * cg
-                f_dst[1, x, y, z] = f1 - a - b + sp + sm
-                f_dst[2, x, y, z] = f2 - a + b + sp - sm
-                cu = uy
-                a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-                cg = gy
-                sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W1 * 3.0 * cg
-                f_dst[3, x, y, z] = f3 - a - b + sp + sm
-                f_dst[4, x, y, z] = f4 - a + b + sp - sm
-                cu = uz
-                a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-                cg = gz
-                sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W1 * 3.0 * cg
-                f_dst[5, x, y, z] = f5 - a - b + sp + sm
-                f_dst[6, x, y, z] = f6 - a + b + sp - sm
-                cu = ux + uy
-                a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-                cg = gx + gy
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[7, x, y, z] = f7 - a - b + sp + sm
-                f_dst[8, x, y, z] = f8 - a + b + sp - sm
-                cu = ux - uy
-                a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-                cg = gx - gy
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[9, x, y, z] = f9 - a - b + sp + sm
-                f_dst[10, x, y, z] = f10 - a + b + sp - sm
-                cu = ux + uz
-                a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-                cg = gx + gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[11, x, y, z] = f11 - a - b + sp + sm
-                f_dst[12, x, y, z] = f12 - a + b + sp - sm
-                cu = ux - uz
-                a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-                cg = gx - gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[13, x, y, z] = f13 - a - b + sp + sm
-                f_dst[14, x, y, z] = f14 - a + b + sp - sm
-                cu = uy + uz
-                a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-                cg = gy + gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[15, x, y, z] = f15 - a - b + sp + sm
-                f_dst[16, x, y, z] = f16 - a + b + sp - sm
-                cu = uy - uz
-                a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-                b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-                cg = gy - gz
-                sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-                sm = so * W2 * 3.0 * cg
-                f_dst[17, x, y, z] = f17 - a - b + sp + sm
-                f_dst[18, x, y, z] = f18 - a + b + sp - sm
+                _node_cpu(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+                          gx, gy, gz, se, so, True)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -606,6 +287,29 @@ def fill_equilibrium(f, rho, ux, uy, uz):
             for z in range(nz):
                 for q in range(19):
                     f[q, x, y, z] = feq[q]
+
+
+@numba.njit(parallel=True, cache=True)
+def shift_velocity(f, solid, dux, duy, duz):
+    """Add ``du`` to the velocity of every fluid node, keeping its density.
+
+    ``f_q += 3 w_q rho (c_q . du)`` with ``rho = sum_q f_q`` of the node: the node's mass is
+    unchanged (``sum_q w_q c_q = 0``) and its momentum changes by exactly ``rho du``
+    (``sum_q 3 w_q c_q c_q = I``), so the fluid momentum changes by ``M_fluid du``. Used by the
+    drift removal (the paper's flux renormalisation); lattice units.
+    """
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
+    for x in prange(nx):
+        for y in range(ny):
+            for z in range(nz):
+                if solid[x, y, z]:
+                    continue
+                rho = 0.0
+                for q in range(19):
+                    rho += np.float64(f[q, x, y, z])
+                for q in range(1, 19):
+                    cu = VELOCITIES[q, 0] * dux + VELOCITIES[q, 1] * duy + VELOCITIES[q, 2] * duz
+                    f[q, x, y, z] += 3.0 * WEIGHTS[q] * rho * cu
 
 
 @numba.njit(parallel=True, cache=True)

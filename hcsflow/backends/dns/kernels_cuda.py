@@ -2,10 +2,11 @@
 
 Also the particle-coupling kernels of :mod:`.particles` (one thread per link or node).
 One thread per node, ``z`` fastest, so that neighbouring threads read neighbouring addresses of
-``f[q, x, y, z]``. The kernel bodies are the CPU ones line by line (same storage convention:
-post-collision populations, solid nodes skipped, Guo forcing split into TRT parts), so that the
-two paths give the same numbers to round-off; the test suite checks this in numba's CUDA
-simulator (``NUMBA_ENABLE_CUDASIM=1``). Kernels compile on first launch, not at import.
+``f[q, x, y, z]``. The node update is the CPU one (:func:`.kernels_cpu.stream_collide_node`,
+compiled as a device function: same storage convention, solid nodes skipped, Guo forcing split
+into TRT parts), so that the two paths give the same numbers to round-off; the test suite
+checks this in numba's CUDA simulator (``NUMBA_ENABLE_CUDASIM=1``). Kernels compile on first
+launch, not at import.
 Importing this module needs a working ``numba.cuda`` (a GPU with its driver, or the simulator).
 """
 
@@ -16,11 +17,9 @@ import math
 import numpy as np
 from numba import cuda
 
+from hcsflow.backends.dns.kernels_cpu import stream_collide_node
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
 
-W0 = 1.0 / 3.0
-W1 = 1.0 / 18.0
-W2 = 1.0 / 36.0
 THREADS = 128
 """Threads per block of every kernel."""
 
@@ -34,6 +33,10 @@ _OPP = tuple(int(v) for v in OPPOSITE)
 def blocks(n: int) -> int:
     """Number of blocks of :data:`THREADS` threads that cover ``n`` work items."""
     return max(1, math.ceil(n / THREADS))
+
+
+_node_cuda = cuda.jit(device=True, inline=True)(stream_collide_node)
+"""The node update of :mod:`.kernels_cpu`, compiled as a device function."""
 
 
 @cuda.jit
@@ -52,86 +55,13 @@ def stream_collide(f_src, f_dst, lam_e, lam_o):
     ym = y - 1 if y > 0 else ny - 1
     zp = z + 1 if z + 1 < nz else 0
     zm = z - 1 if z > 0 else nz - 1
-    f0 = f_src[0, x, y, z]
-    f1 = f_src[1, xm, y, z]
-    f2 = f_src[2, xp, y, z]
-    f3 = f_src[3, x, ym, z]
-    f4 = f_src[4, x, yp, z]
-    f5 = f_src[5, x, y, zm]
-    f6 = f_src[6, x, y, zp]
-    f7 = f_src[7, xm, ym, z]
-    f8 = f_src[8, xp, yp, z]
-    f9 = f_src[9, xm, yp, z]
-    f10 = f_src[10, xp, ym, z]
-    f11 = f_src[11, xm, y, zm]
-    f12 = f_src[12, xp, y, zp]
-    f13 = f_src[13, xm, y, zp]
-    f14 = f_src[14, xp, y, zm]
-    f15 = f_src[15, x, ym, zm]
-    f16 = f_src[16, x, yp, zp]
-    f17 = f_src[17, x, ym, zp]
-    f18 = f_src[18, x, yp, zm]
-    rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-    rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-    jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-    jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-    jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-    inv_rho = 1.0 / rho
-    ux = jx * inv_rho
-    uy = jy * inv_rho
-    uz = jz * inv_rho
-    usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-    f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq)
-    cu = ux
-    a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-    f_dst[1, x, y, z] = f1 - a - b
-    f_dst[2, x, y, z] = f2 - a + b
-    cu = uy
-    a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-    f_dst[3, x, y, z] = f3 - a - b
-    f_dst[4, x, y, z] = f4 - a + b
-    cu = uz
-    a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-    f_dst[5, x, y, z] = f5 - a - b
-    f_dst[6, x, y, z] = f6 - a + b
-    cu = ux + uy
-    a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-    f_dst[7, x, y, z] = f7 - a - b
-    f_dst[8, x, y, z] = f8 - a + b
-    cu = ux - uy
-    a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-    f_dst[9, x, y, z] = f9 - a - b
-    f_dst[10, x, y, z] = f10 - a + b
-    cu = ux + uz
-    a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-    f_dst[11, x, y, z] = f11 - a - b
-    f_dst[12, x, y, z] = f12 - a + b
-    cu = ux - uz
-    a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-    f_dst[13, x, y, z] = f13 - a - b
-    f_dst[14, x, y, z] = f14 - a + b
-    cu = uy + uz
-    a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-    f_dst[15, x, y, z] = f15 - a - b
-    f_dst[16, x, y, z] = f16 - a + b
-    cu = uy - uz
-    a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-    f_dst[17, x, y, z] = f17 - a - b
-    f_dst[18, x, y, z] = f18 - a + b
+    _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+               0.0, 0.0, 0.0, 0.0, 0.0, False)
 
 
 @cuda.jit
 def stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid):
-    """Pull-stream and TRT-collide the fluid nodes (``solid == 0``)."""
+    """Pull-stream and TRT-collide the fluid nodes (``solid == 0``), no force."""
     nx, ny, nz = f_src.shape[1], f_src.shape[2], f_src.shape[3]
     i = cuda.grid(1)
     if i >= nx * ny * nz:
@@ -147,81 +77,8 @@ def stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid):
     ym = y - 1 if y > 0 else ny - 1
     zp = z + 1 if z + 1 < nz else 0
     zm = z - 1 if z > 0 else nz - 1
-    f0 = f_src[0, x, y, z]
-    f1 = f_src[1, xm, y, z]
-    f2 = f_src[2, xp, y, z]
-    f3 = f_src[3, x, ym, z]
-    f4 = f_src[4, x, yp, z]
-    f5 = f_src[5, x, y, zm]
-    f6 = f_src[6, x, y, zp]
-    f7 = f_src[7, xm, ym, z]
-    f8 = f_src[8, xp, yp, z]
-    f9 = f_src[9, xm, yp, z]
-    f10 = f_src[10, xp, ym, z]
-    f11 = f_src[11, xm, y, zm]
-    f12 = f_src[12, xp, y, zp]
-    f13 = f_src[13, xm, y, zp]
-    f14 = f_src[14, xp, y, zm]
-    f15 = f_src[15, x, ym, zm]
-    f16 = f_src[16, x, yp, zp]
-    f17 = f_src[17, x, ym, zp]
-    f18 = f_src[18, x, yp, zm]
-    rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-    rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-    jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-    jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-    jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-    inv_rho = 1.0 / rho
-    ux = jx * inv_rho
-    uy = jy * inv_rho
-    uz = jz * inv_rho
-    usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-    f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq)
-    cu = ux
-    a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-    f_dst[1, x, y, z] = f1 - a - b
-    f_dst[2, x, y, z] = f2 - a + b
-    cu = uy
-    a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-    f_dst[3, x, y, z] = f3 - a - b
-    f_dst[4, x, y, z] = f4 - a + b
-    cu = uz
-    a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-    f_dst[5, x, y, z] = f5 - a - b
-    f_dst[6, x, y, z] = f6 - a + b
-    cu = ux + uy
-    a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-    f_dst[7, x, y, z] = f7 - a - b
-    f_dst[8, x, y, z] = f8 - a + b
-    cu = ux - uy
-    a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-    f_dst[9, x, y, z] = f9 - a - b
-    f_dst[10, x, y, z] = f10 - a + b
-    cu = ux + uz
-    a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-    f_dst[11, x, y, z] = f11 - a - b
-    f_dst[12, x, y, z] = f12 - a + b
-    cu = ux - uz
-    a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-    f_dst[13, x, y, z] = f13 - a - b
-    f_dst[14, x, y, z] = f14 - a + b
-    cu = uy + uz
-    a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-    f_dst[15, x, y, z] = f15 - a - b
-    f_dst[16, x, y, z] = f16 - a + b
-    cu = uy - uz
-    a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-    f_dst[17, x, y, z] = f17 - a - b
-    f_dst[18, x, y, z] = f18 - a + b
+    _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+               0.0, 0.0, 0.0, 0.0, 0.0, False)
 
 
 @cuda.jit
@@ -244,109 +101,9 @@ def stream_collide_forced(f_src, f_dst, lam_e, lam_o, gx, gy, gz, solid):
     ym = y - 1 if y > 0 else ny - 1
     zp = z + 1 if z + 1 < nz else 0
     zm = z - 1 if z > 0 else nz - 1
-    f0 = f_src[0, x, y, z]
-    f1 = f_src[1, xm, y, z]
-    f2 = f_src[2, xp, y, z]
-    f3 = f_src[3, x, ym, z]
-    f4 = f_src[4, x, yp, z]
-    f5 = f_src[5, x, y, zm]
-    f6 = f_src[6, x, y, zp]
-    f7 = f_src[7, xm, ym, z]
-    f8 = f_src[8, xp, yp, z]
-    f9 = f_src[9, xm, yp, z]
-    f10 = f_src[10, xp, ym, z]
-    f11 = f_src[11, xm, y, zm]
-    f12 = f_src[12, xp, y, zp]
-    f13 = f_src[13, xm, y, zp]
-    f14 = f_src[14, xp, y, zm]
-    f15 = f_src[15, x, ym, zm]
-    f16 = f_src[16, x, yp, zp]
-    f17 = f_src[17, x, ym, zp]
-    f18 = f_src[18, x, yp, zm]
-    rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-    rho += f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
-    jx = f1 + f7 + f9 + f11 + f13 - f2 - f8 - f10 - f12 - f14
-    jy = f3 + f7 + f10 + f15 + f17 - f4 - f8 - f9 - f16 - f18
-    jz = f5 + f11 + f14 + f15 + f18 - f6 - f12 - f13 - f16 - f17
-    inv_rho = 1.0 / rho
-    ux = (jx + 0.5 * gx) * inv_rho
-    uy = (jy + 0.5 * gy) * inv_rho
-    uz = (jz + 0.5 * gz) * inv_rho
-    ug = ux * gx + uy * gy + uz * gz
-    usq = 1.0 - 1.5 * (ux * ux + uy * uy + uz * uz)
-    f_dst[0, x, y, z] = f0 - lam_e * (f0 - W0 * rho * usq) - se * W0 * 3.0 * ug
-    cu = ux
-    a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-    cg = gx
-    sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W1 * 3.0 * cg
-    f_dst[1, x, y, z] = f1 - a - b + sp + sm
-    f_dst[2, x, y, z] = f2 - a + b + sp - sm
-    cu = uy
-    a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-    cg = gy
-    sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W1 * 3.0 * cg
-    f_dst[3, x, y, z] = f3 - a - b + sp + sm
-    f_dst[4, x, y, z] = f4 - a + b + sp - sm
-    cu = uz
-    a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-    cg = gz
-    sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W1 * 3.0 * cg
-    f_dst[5, x, y, z] = f5 - a - b + sp + sm
-    f_dst[6, x, y, z] = f6 - a + b + sp - sm
-    cu = ux + uy
-    a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-    cg = gx + gy
-    sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W2 * 3.0 * cg
-    f_dst[7, x, y, z] = f7 - a - b + sp + sm
-    f_dst[8, x, y, z] = f8 - a + b + sp - sm
-    cu = ux - uy
-    a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-    cg = gx - gy
-    sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W2 * 3.0 * cg
-    f_dst[9, x, y, z] = f9 - a - b + sp + sm
-    f_dst[10, x, y, z] = f10 - a + b + sp - sm
-    cu = ux + uz
-    a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-    cg = gx + gz
-    sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W2 * 3.0 * cg
-    f_dst[11, x, y, z] = f11 - a - b + sp + sm
-    f_dst[12, x, y, z] = f12 - a + b + sp - sm
-    cu = ux - uz
-    a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-    cg = gx - gz
-    sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W2 * 3.0 * cg
-    f_dst[13, x, y, z] = f13 - a - b + sp + sm
-    f_dst[14, x, y, z] = f14 - a + b + sp - sm
-    cu = uy + uz
-    a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-    cg = gy + gz
-    sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W2 * 3.0 * cg
-    f_dst[15, x, y, z] = f15 - a - b + sp + sm
-    f_dst[16, x, y, z] = f16 - a + b + sp - sm
-    cu = uy - uz
-    a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-    cg = gy - gz
-    sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-    sm = so * W2 * 3.0 * cg
-    f_dst[17, x, y, z] = f17 - a - b + sp + sm
-    f_dst[18, x, y, z] = f18 - a + b + sp - sm
+    _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+               gx, gy, gz, se, so, True)
+
 
 @cuda.jit
 def fill_equilibrium(f, rho, ux, uy, uz):
@@ -362,6 +119,26 @@ def fill_equilibrium(f, rho, ux, uy, uz):
     for q in range(19):
         cu = _CX[q] * ux + _CY[q] * uy + _CZ[q] * uz
         f[q, x, y, z] = _W[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
+
+
+@cuda.jit
+def shift_velocity(f, solid, dux, duy, duz):
+    """Add ``du`` to the velocity of every fluid node (see :func:`.kernels_cpu.shift_velocity`)."""
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
+    i = cuda.grid(1)
+    if i >= nx * ny * nz:
+        return
+    z = i % nz
+    y = (i // nz) % ny
+    x = i // (ny * nz)
+    if solid[x, y, z]:
+        return
+    rho = 0.0
+    for q in range(19):
+        rho += f[q, x, y, z]
+    for q in range(1, 19):
+        cu = _CX[q] * dux + _CY[q] * duy + _CZ[q] * duz
+        f[q, x, y, z] += 3.0 * _W[q] * rho * cu
 
 
 @cuda.jit
@@ -553,6 +330,10 @@ class CudaOps:
         refill[grid](f, solid, d_nodes, cuda.to_device(u_nodes), d_out)
         unmark_pending[grid](solid, d_nodes)
         return d_out.copy_to_host()
+
+    def shift_velocity(self, f, solid, du: np.ndarray) -> None:
+        n = f.shape[1] * f.shape[2] * f.shape[3]
+        shift_velocity[blocks(n), THREADS](f, solid, float(du[0]), float(du[1]), float(du[2]))
 
     def node_momentum(self, f, nodes_p: np.ndarray) -> np.ndarray:
         n = nodes_p.shape[0]

@@ -21,9 +21,15 @@ One time step (arrays hold post-collision populations at fluid nodes):
 3. sphere velocities ``V += (F_hyd + F_lub + F_ext)/m``, spins ``Omega += T/I``;
 4. ballistic motion over the step with hard-sphere collisions (restitution ``e``);
 5. the solid map follows the spheres: uncovered nodes are refilled, covered nodes hand over
-   their momentum (both go to the sphere's velocity at once).
+   their momentum (both go to the sphere's velocity at once);
+6. every ``drift_every`` steps (if set), drift removal (the paper's flux renormalisation): the
+   mean sphere velocity is subtracted from the spheres, and the mean fluid velocity
+   ``J_fluid/M_fluid`` from the fluid nodes (:func:`.kernels_cpu.shift_velocity`); what is
+   removed is added to :attr:`Simulation.removed_momentum` and logged in
+   :attr:`Simulation.drift_log`.
 
-Without the Galilean correction, fluid plus sphere momentum is conserved to round-off.
+Without the Galilean correction, fluid plus sphere momentum plus the momentum removed is
+conserved to round-off.
 """
 
 from __future__ import annotations
@@ -198,6 +204,11 @@ class CpuOps:
             particles.node_momentum(f, nodes_p, out)
         return out
 
+    def shift_velocity(self, f, solid, du: np.ndarray) -> None:
+        from hcsflow.backends.dns import kernels_cpu
+
+        kernels_cpu.shift_velocity(f, solid, float(du[0]), float(du[1]), float(du[2]))
+
     def synchronize(self) -> None:
         """CPU kernels are synchronous."""
 
@@ -228,7 +239,8 @@ class Simulation:
     ``lub_epsilon`` (lattice units) of the lubrication force (``lub_cutoff = 0`` turns it off);
     ``galilean`` 1 or 0 for the Wen et al. force correction; ``fixed`` keeps spheres in place
     (for the drag of a fixed array); ``fluid_force`` a uniform body force density on the fluid
-    nodes; ``particle_force`` an external force on every sphere (N, 3) or (3,).
+    nodes; ``particle_force`` an external force on every sphere (N, 3) or (3,);
+    ``drift_every`` the number of steps between drift removals (0: never).
     """
 
     def __init__(
@@ -250,6 +262,7 @@ class Simulation:
         fluid_force: tuple[float, float, float] | None = None,
         particle_force: np.ndarray | None = None,
         omegas: np.ndarray | None = None,
+        drift_every: int = 0,
         dtype: str = "float64",
         device: str = "cpu",
     ) -> None:
@@ -298,6 +311,12 @@ class Simulation:
         self.hydro_force = np.zeros((n_p, 3))
         self.hydro_torque = np.zeros((n_p, 3))
         self._links: tuple[np.ndarray, ...] | None = None  # kept while spheres are fixed
+        if not isinstance(drift_every, (int, np.integer)) or drift_every < 0:
+            raise ValueError(f"drift_every = {drift_every!r} must be an integer >= 0 (steps)")
+        self.drift_every = int(drift_every)
+        self.removed_momentum = np.zeros(3)
+        self.drift_log: list[tuple[int, float, float]] = []
+        """(step, |particle momentum removed|, |fluid momentum removed|) of each removal."""
 
     # --- state ----------------------------------------------------------------------------
     @property
@@ -321,6 +340,27 @@ class Simulation:
         _, j = self.fluid_totals()
         return j + self.mass * self.velocities.sum(axis=0)
 
+    def remove_drift(self) -> tuple[np.ndarray, np.ndarray]:
+        """Subtract the mean sphere velocity and the mean fluid velocity (lattice units).
+
+        Returns the sphere and fluid momenta removed, (3,) each; both are added to
+        :attr:`removed_momentum` and logged in :attr:`drift_log`. Fixed spheres keep their
+        (zero) velocity; only the fluid is shifted then.
+        """
+        removed_p = np.zeros(3)
+        if self.n_particles and not self.fixed:
+            mean_v = self.velocities.mean(axis=0)
+            self.velocities -= mean_v
+            removed_p = self.mass * self.n_particles * mean_v
+        mass, j = self.fluid_totals()
+        removed_f = j.copy()
+        if mass > 0.0:
+            self.ops.shift_velocity(self.f, self.solid, -j / mass)
+        self.removed_momentum += removed_p + removed_f
+        self.drift_log.append((self.step_count, float(np.linalg.norm(removed_p)),
+                               float(np.linalg.norm(removed_f))))
+        return removed_p, removed_f
+
     def granular_temperature(self) -> float:
         """``T = (1/3N) sum |V_i - <V>|^2`` (lattice units)."""
         dv = self.velocities - self.velocities.mean(axis=0)
@@ -329,6 +369,11 @@ class Simulation:
     # --- one step -------------------------------------------------------------------------
     def step(self) -> None:
         """Advance fluid and spheres by one lattice time step (see the module docstring)."""
+        self._advance()
+        if self.drift_every and self.step_count % self.drift_every == 0:
+            self.remove_drift()
+
+    def _advance(self) -> None:
         ops = self.ops
         n_p = self.n_particles
         if n_p:
@@ -380,6 +425,8 @@ class Simulation:
             "f": self.populations(), "positions": self.positions.copy(),
             "velocities": self.velocities.copy(), "omegas": self.omegas.copy(),
             "step_count": np.array(self.step_count), "n_collisions": np.array(self.n_collisions),
+            "removed_momentum": self.removed_momentum.copy(),
+            "drift_log": np.array(self.drift_log, dtype=np.float64).reshape(-1, 3),
         }
 
     def load_state(self, state: dict[str, np.ndarray]) -> None:
@@ -393,6 +440,9 @@ class Simulation:
         self.omegas = np.array(state["omegas"], dtype=np.float64)
         self.step_count = int(state["step_count"])
         self.n_collisions = int(state["n_collisions"])
+        self.removed_momentum = np.array(state.get("removed_momentum", np.zeros(3)), float)
+        self.drift_log = [(int(s), float(p), float(g)) for s, p, g in
+                          np.asarray(state.get("drift_log", np.zeros((0, 3)))).reshape(-1, 3)]
         particles.mark_owner(self.owner, self.positions, self.radius)
         self.solid_host[...] = (self.owner >= 0).astype(np.uint8)
         self.f = self.ops.to_device(f)
