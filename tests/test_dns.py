@@ -31,6 +31,7 @@ from hcsflow.backends.dns.validate import (
     drag_validation,
     hasimoto_k,
     momentum_check,
+    settling_validation,
     zick_homsy_k,
 )
 
@@ -166,12 +167,66 @@ def test_drag_sc_array_zick_homsy(phi):
     assert abs(out["rel_error"]) < 0.05, out
 
 
+def test_drag_in_a_tight_cell_converges():
+    # Resolution 6 at phi 0.216: an 8^3 cell, gaps of about 2 nodes. A start from rest leaves
+    # an undamped period-2 oscillation of the force (+-2.3e-4); the two-step means converge in
+    # a few hundred steps. Measured K = 7.525 vs 7.703 (-2.3%, discretisation of 2-node gaps).
+    out = drag_validation(0.216, 6)
+    assert out["converged"], out
+    assert abs(out["force_balance_rel"]) < 1e-4
+    assert abs(out["rel_error"]) < 0.05, out
+
+
+def test_settling_sphere_matches_fixed_array_and_zick_homsy():
+    # A free sphere driven through the phi_h = 0.131 cell (10 nodes per d, density ratio 4,
+    # Re 0.06) crosses ~7 nodes: measured K -1.5% from Zick & Homsy and -1.3% from the fixed
+    # sphere in the same cell, the two halves of the averaging window 0.9% apart. Tolerances:
+    # the issue's 5% against Zick & Homsy, 3% against the fixed sphere (the sub-grid position
+    # of a moving sphere changes its bounce-back surface by about that much).
+    out = settling_validation(0.125, 10)
+    assert out["nodes_travelled"] > 5.0
+    assert out["reynolds"] < 0.1
+    assert abs(out["rel_error"]) < 0.05, out
+    assert abs(out["rel_to_fixed"]) < 0.03, out
+    assert abs(out["K_halves"][0] / out["K_halves"][1] - 1.0) < 0.03, out
+
+
 def test_fluid_plus_particle_momentum_conserved():
     # Ladd's momentum exchange with refill/covering accounting: exact in exact arithmetic, so
     # the error is float64 round-off of sums of ~1e4 terms (scale ~ 10).
     out = momentum_check(150)
     assert out["collisions"] >= 1
     assert out["abs_error"] < 1e-11 * out["scale"], out
+
+
+def test_drift_removal_takes_out_mean_momentum():
+    # Spheres with a mean velocity in a fluid streaming at u = (0.01, -0.004, 0.002): one
+    # removal leaves zero particle and fluid momentum (round-off) and the fluid mass unchanged;
+    # then, with removals every 25 steps and no Galilean correction, fluid + spheres + the
+    # momentum taken out is conserved to round-off, as in test_fluid_plus_particle_momentum.
+    positions = np.array([[4.0, 4.5, 5.0], [11.2, 5.1, 6.0], [7.5, 12.5, 14.0]])
+    velocities = np.array([[0.05, 0.004, 0.01], [-0.03, 0.0, -0.004], [0.01, -0.02, 0.03]])
+    mass = 10.0 * 4.0 / 3.0 * math.pi * 27.0
+    sim = Simulation((16, 18, 20), positions, velocities, radius=3.0, nu=0.05, mass=mass,
+                     inertia=0.4 * mass * 9.0, restitution=0.8, lub_cutoff=0.5,
+                     lub_epsilon=0.05, galilean=False, drift_every=25)
+    sim.ops.fill_equilibrium(sim.f, 1.0, (0.01, -0.004, 0.002))
+    m0, j0 = sim.fluid_totals()
+    p0 = sim.total_momentum()
+    removed_p, removed_f = sim.remove_drift()
+    m1, j1 = sim.fluid_totals()
+    np.testing.assert_allclose(removed_f, j0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(removed_p, mass * velocities.sum(axis=0), rtol=1e-14)
+    assert abs(m1 - m0) < 1e-12 * m0
+    assert np.abs(j1).max() < 1e-12 * np.abs(j0).max()
+    assert np.abs(sim.velocities.mean(axis=0)).max() < 1e-17
+    np.testing.assert_allclose(sim.total_momentum() + sim.removed_momentum, p0, atol=1e-12)
+    sim.run(100)
+    assert len(sim.drift_log) == 1 + 4
+    scale = mass * np.abs(velocities).sum()
+    err = np.abs(sim.total_momentum() + sim.removed_momentum - p0).max()
+    assert err < 1e-11 * scale, err
+    assert np.abs(sim.fluid_totals()[1]).max() < 1e-11 * scale  # the last removal was at 100
 
 
 def test_elastic_collisions_conserve_energy_and_momentum():
@@ -268,6 +323,13 @@ CUDA_SCRIPT = textwrap.dedent("""
                                     - sims["cuda"].populations()).max())
     out["coupled_v"] = float(np.abs(sims["cpu"].velocities - sims["cuda"].velocities).max())
     out["changed_v"] = float(np.abs(sims["cuda"].velocities - [[0.02, -0.01, 0.015]]).max())
+    before = sims["cpu"].populations()
+    shifted = {}
+    for device, s in sims.items():
+        s.ops.shift_velocity(s.f, s.solid, np.array([1e-3, -2e-3, 5e-4]))
+        shifted[device] = s.populations()
+    out["shift_f"] = float(np.abs(shifted["cpu"] - shifted["cuda"]).max())
+    out["changed_shift"] = float(np.abs(shifted["cpu"] - before).max())
     print(json.dumps(out))
 """)
 

@@ -24,6 +24,18 @@ a slightly different radius ``a_h``. We measure the drag on the same sphere in a
 ``phi_h`` and the normalisation of ``K`` at every other solids fraction at that resolution.
 The calibration is done at the viscosity of the run (nu = 1/6 by default; only that is measured).
 
+Settling sphere (``dns-settling``): the same periodic cell, but the sphere is free and moves
+through the lattice, driven by a constant force ``F_ext`` along an oblique direction, while the
+fluid nodes carry the opposite force ``-F_ext/N_fluid`` (updated every step, as ``N_fluid``
+changes with the sphere's sub-grid position), so that no net force acts. This is the
+sedimentation of a simple cubic array (the body force stands for the back-flow pressure
+gradient); in the sphere's frame it is the fixed array driven by ``g = F_ext/N_fluid``. With
+the slip ``W = (N_fluid/L^3) (V - <u>_fluid)`` (the superficial velocity in the sphere's frame,
+``<u>_fluid`` with Guo's half-force) averaged over a window in which the sphere crosses several
+nodes, ``K = <g> L^3/(6 pi mu a_h W)`` is compared with Zick & Homsy and with the fixed sphere
+in the same cell. It tests what the fixed array does not: bounce-back on a moving surface,
+refill and covering, the Galilean correction and the sphere's equation of motion.
+
 Momentum (``dns-momentum``): fluid plus sphere momentum over a run with moving, colliding,
 lubricated spheres.
 """
@@ -94,15 +106,23 @@ def _fixed_sphere_drag(
     prev = None
     t0 = time.perf_counter()
     converged = False
+    # Force and fluid momentum are the means over two consecutive steps: with an even cell and
+    # an asymmetric solid map, a start from rest under a constant force leaves an undamped
+    # period-2 lattice mode (eigenvalue -1) whose force alternates by +-2e-4 of F at
+    # resolution 6, phi 0.216; its two-step mean balances g N_fluid to 1e-12.
     while sim.step_count < max_steps:
-        sim.run(chunk)
-        force = float(sim.hydro_force[0, 0])
+        sim.run(chunk - 1)
+        force_a = float(sim.hydro_force[0, 0])
+        mass_a, j_a = sim.fluid_totals()
+        sim.run(1)
+        force = 0.5 * (force_a + float(sim.hydro_force[0, 0]))
         balanced = abs(force - g * n_fluid) <= 10.0 * tol * abs(force)
         if prev is not None and balanced and abs(force - prev) <= tol * abs(force):
             converged = True
             break
         prev = force
-    mass, j = sim.fluid_totals()
+    mass_b, j_b = sim.fluid_totals()
+    mass, j = 0.5 * (mass_a + mass_b), 0.5 * (j_a + j_b)
     rho_mean = mass / n_fluid
     superficial = (j[0] - 0.5 * g * n_fluid) / (rho_mean * n**3)
     return {
@@ -221,3 +241,104 @@ def momentum_check(
             "abs_error": float(np.abs(p1 - p0).max()),
             "scale": float(mass * np.abs(velocities).sum()), "collisions": sim.n_collisions,
             "galilean_correction": galilean, "dtype": dtype, "device": device}
+
+
+def settling_validation(
+    phi: float, resolution: int = 10, *, nu: float = 1.0 / 6.0,
+    magic: float = lattice.DEFAULT_MAGIC, density_ratio: float = 4.0, slip: float = 1e-3,
+    galilean: bool = True, dtype: str = "float64", device: str = "cpu",
+    relax_nodes: float = 3.0, window_nodes: float = 6.0,
+) -> dict[str, Any]:
+    """``K`` of a settling simple cubic array near ``phi`` (see the module doc).
+
+    ``density_ratio`` is ``rho_s/rho_f`` of the sphere; ``slip`` the aimed-at slip velocity
+    (lattice units; ``Re = slip d/nu``, 0.06 by default). The sphere first travels
+    ``relax_nodes`` lattice spacings (transient), then ``window_nodes`` over which the force
+    and slip are averaged; ``K`` of each half of the window is reported as ``K_halves``.
+    """
+    if not 0.0 < phi < 0.5:
+        raise ValueError(f"phi = {phi!r} must be in (0, 0.5)")
+    if not isinstance(resolution, (int, np.integer)) or not 4 <= resolution <= 32:
+        raise ValueError(f"resolution = {resolution!r} must be an integer in [4, 32]")
+    if not density_ratio > 1.0:
+        raise ValueError(f"density_ratio = {density_ratio!r} must be > 1")
+    if not 0.0 < slip <= 0.01:
+        raise ValueError(f"slip = {slip!r} must be in (0, 0.01] (lattice units)")
+    t0 = time.perf_counter()
+    cal = calibrate_radius(resolution, nu, magic, dtype, device)
+    a_h = cal["a_h"]
+    n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
+    if n <= resolution + 1:
+        raise ValueError(f"phi = {phi!r} gives a cell of {n} nodes, too small for resolution "
+                         f"{resolution}")
+    radius = 0.5 * resolution
+    phi_h = 4.0 * math.pi * a_h**3 / (3.0 * n**3)
+    k_guess = zick_homsy_k(phi_h)
+    direction = np.array([1.0, 0.6, 0.3])
+    direction /= np.linalg.norm(direction)
+    mass = density_ratio * 4.0 / 3.0 * math.pi * radius**3
+    mu = nu  # rho_f = 1
+    centre = np.full((1, 3), 0.5 * (n - 1) + 0.25)
+    sim = Simulation((n, n, n), centre, np.zeros((1, 3)), radius=radius, nu=nu, magic=magic,
+                     mass=mass, inertia=0.4 * mass * radius**2, galilean=galilean,
+                     dtype=dtype, device=device)
+    n_fluid0 = int(np.count_nonzero(sim.solid_host == 0))
+    f_ext = 6.0 * math.pi * mu * a_h * slip * k_guess * n_fluid0 / n**3
+    sim.particle_force[0] = f_ext * direction
+    relax_steps = int(math.ceil(relax_nodes / slip))
+    window_steps = 2 * int(math.ceil(0.5 * window_nodes / slip))
+    sample_every = 10
+    g_series: list[float] = []
+    w_series: list[float] = []
+    travelled = np.zeros(3)
+    for step in range(relax_steps + window_steps):
+        n_fluid = int(np.count_nonzero(sim.solid_host == 0))
+        g = f_ext / n_fluid
+        sim.fluid_force = tuple(float(c) for c in -g * direction)
+        sim.step()
+        travelled += sim.velocities[0]
+        if step >= relax_steps and (step - relax_steps) % sample_every == 0:
+            mass_f, j = sim.fluid_totals()
+            n_f = int(np.count_nonzero(sim.solid_host == 0))
+            u_fluid = (j + 0.5 * g * direction * n_f) / mass_f
+            w_series.append(float((sim.velocities[0] - u_fluid) @ direction) * n_f / n**3)
+            g_series.append(g)
+    g_arr = np.asarray(g_series)
+    w_arr = np.asarray(w_series)
+    norm = 6.0 * math.pi * mu * a_h / n**3
+
+    def k_of(sl: slice) -> float:
+        return float(g_arr[sl].mean() / (norm * w_arr[sl].mean()))
+
+    half = len(w_arr) // 2
+    k = k_of(slice(None))
+    fixed = _fixed_sphere_drag(n, radius, nu, magic, dtype, device, 1e-5, 40000)
+    k_fixed = fixed["force"] / (6.0 * math.pi * fixed["mu"] * a_h
+                                * fixed["superficial_velocity"])
+    k_zh = zick_homsy_k(phi_h)
+    return {
+        "check": "dns-settling",
+        "phi_requested": phi,
+        "phi": phi_h,
+        "resolution": resolution,
+        "box_nodes": n,
+        "a_h": a_h,
+        "K": k,
+        "K_halves": [k_of(slice(0, half)), k_of(slice(half, None))],
+        "K_fixed": k_fixed,
+        "K_zick_homsy": k_zh,
+        "rel_error": k / k_zh - 1.0,
+        "rel_to_fixed": k / k_fixed - 1.0,
+        "slip": float(w_arr.mean()),
+        "slip_fluctuation": float(w_arr.std() / abs(w_arr.mean())),
+        "reynolds": float(w_arr.mean()) * 2.0 * radius / nu,
+        "nodes_travelled": float(np.linalg.norm(travelled)),
+        "density_ratio": density_ratio,
+        "galilean_correction": galilean,
+        "nu": nu,
+        "magic": magic,
+        "steps": sim.step_count,
+        "dtype": dtype,
+        "device": device,
+        "seconds": time.perf_counter() - t0,
+    }
