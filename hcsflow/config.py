@@ -252,6 +252,22 @@ def check_value(key: str, value: Any, label: str | None = None) -> Any:
     return value
 
 
+def check_setting(section: str, key: str, value: Any, label: str | None = None) -> Any:
+    """Check one numerical setting against the schema's ``<section>.<key>`` (e.g. ``dns``,
+    ``drift_interval``), so that a command line refuses what the config refuses, in the same
+    words. ``label`` names it in the message (e.g. ``--drift-interval``)."""
+    root = load_schema()
+    try:
+        node = root["properties"][section]["properties"][key]
+    except KeyError:
+        raise KeyError(f"no schema entry {section}.{key}") from None
+    node = _resolve(node, root)
+    if not jsonschema.Draft202012Validator(node).is_valid(value):
+        raise ConfigError(f"{label or section + '.' + key} = {value!r} is not allowed: it must "
+                          f"be {_range_text(node)}")
+    return value
+
+
 CASE_ARGUMENTS = ("phi", "restitution", "re_t0", "box_length", "rho_star", "t_end")
 
 

@@ -178,17 +178,27 @@ def test_resume_after_interruption_matches_uninterrupted(tmp_path):
 
 
 def test_liggghts_error_fails_the_run_with_its_message(tmp_path):
-    """A LIGGGHTS error (neighbour-list overflow from an absurd skin) exits non-zero with
-    LIGGGHTS' ERROR line, keeps the work directory and its logs, and writes no output."""
-    out, proc = _run(tmp_path, "fail", "--phi", 0.2, "--restitution", 0.9, "--box-length", 6,
-                     "--t-end", 1, "--skin", 20, check=False)
-    assert proc.returncode == 1
+    """A LIGGGHTS error (neighbour-list overflow from an absurd skin, which the command line and
+    the config refuse, so it is set through the API) raises SolverFailed with LIGGGHTS' ERROR
+    line, keeps the work directory and its logs, and writes no output."""
+    from hcsflow.backends.cfd_dem import SolverFailed, supervise
+    from hcsflow.backends.cfd_dem.solver import CFDDEMCase, CFDDEMSettings, RunSpec
+
+    out = tmp_path / "fail.nc"
     work = tmp_path / "fail.nc.work"
+    case = CFDDEMCase(phi=0.2, restitution=0.9, re_t0=5.0, box_length=6.0, t_end=1.0)
+    spec = RunSpec(case=case, settings=CFDDEMSettings(skin=20.0), out=str(out),
+                   work_dir=str(work))
+    with (open(tmp_path / "progress.txt", "w") as progress,
+          pytest.raises(SolverFailed, match="Neighbor list overflow")):
+        supervise(spec, stream=progress)
     tail = (work / "liggghts.screen.tail").read_text()
     assert "ERROR" in tail and "Neighbor list overflow" in tail
-    assert "Neighbor list overflow" in proc.stderr
     assert not out.exists()
     assert (work / "spec.json").exists()
+    _, proc = _run(tmp_path, "refused", "--phi", 0.2, "--restitution", 0.9, "--box-length", 6,
+                   "--t-end", 1, "--skin", 20, check=False)
+    assert proc.returncode == 2 and "--skin = 20.0 is not allowed" in proc.stderr
 
 
 def test_runaway_energy_stops_the_run(tmp_path):

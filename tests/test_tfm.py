@@ -17,6 +17,7 @@ from scipy.integrate import quad, solve_ivp
 
 from hcsflow import theory
 from hcsflow.backends import tfm
+from hcsflow.case import RunCase
 
 needs_openfoam = pytest.mark.skipif(
     shutil.which(tfm.SOLVER) is None or shutil.which("blockMesh") is None,
@@ -31,7 +32,7 @@ PHI, E, RE = 0.2, 0.9, 5.0
 
 
 def test_schedule_segment_means_are_exact_averages_of_sqrt_y():
-    case = tfm.TfmCase(PHI, E, RE, 8.0, 20.0)
+    case = RunCase(PHI, E, RE, 8.0, 20.0)
     settings = tfm.TfmSettings()
     segments = tfm.thermal_drag_schedule(case, settings)
     assert segments[0].t_start == 0.0 and segments[-1].t_stop == case.t_end
@@ -58,7 +59,7 @@ def test_corrected_openfoam_uniform_model_follows_gtsh_closed_form():
     Integrated to 1e-11 with an ODE solver, it must reproduce the GTSH closed form up to the
     piecewise-constant schedule error (K part, 1% steps in sqrt(y): measured 2e-5).
     """
-    case = tfm.TfmCase(PHI, E, RE, 8.0, 20.0)
+    case = RunCase(PHI, E, RE, 8.0, 20.0)
     segments = tfm.thermal_drag_schedule(case, tfm.TfmSettings())
     a_c0 = tfm.openfoam_collision_coefficient(PHI, E)
     starts = np.array([s.t_start for s in segments])
@@ -75,7 +76,7 @@ def test_corrected_openfoam_uniform_model_follows_gtsh_closed_form():
 
 
 def test_sp_turns_openfoam_drag_rate_into_the_target():
-    case = tfm.TfmCase(PHI, E, RE, 8.0, 2.0)
+    case = RunCase(PHI, E, RE, 8.0, 2.0)
     settings = tfm.TfmSettings()
     units = tfm.solver_units(case, settings)
     beta = tfm.beta_si(case, settings)
@@ -143,7 +144,7 @@ def test_bad_settings_name_the_argument():
     with pytest.raises(ValueError, match="thermal_drag"):
         tfm.TfmSettings(thermal_drag="mfix")
     with pytest.raises(ValueError, match="phi"):
-        tfm.TfmCase(0.6, E, RE, 8.0, 1.0)
+        RunCase(0.6, E, RE, 8.0, 1.0)
     with pytest.raises(ValueError, match="time_step"):
         tfm.TfmSettings(time_step=1.0, output_interval=0.5)
 
@@ -167,7 +168,7 @@ def test_cli_refuses_bad_arguments(tmp_path):
 def test_uniform_run_follows_gtsh_hcst_and_the_uncorrected_does_not(tmp_path):
     from hcsflow.output import read_run
 
-    case = tfm.TfmCase(PHI, E, RE, 5.0, 5.0)
+    case = RunCase(PHI, E, RE, 5.0, 5.0)
     settings = tfm.TfmSettings(n_modes=2)
     out = tfm.run_tfm(case, settings, tmp_path / "u.nc", initial="uniform", progress=None)
     ds = read_run(out)
@@ -191,7 +192,7 @@ def test_uniform_run_follows_gtsh_hcst_and_the_uncorrected_does_not(tmp_path):
 def test_particle_run_conserves_solids_and_meets_the_contract(tmp_path):
     from hcsflow.output import read_run
 
-    case = tfm.TfmCase(PHI, E, RE, 6.0, 1.0, seed=11)
+    case = RunCase(PHI, E, RE, 6.0, 1.0, seed=11)
     settings = tfm.TfmSettings(n_modes=2)
     out = tfm.run_tfm(case, settings, tmp_path / "p.nc", initial="particles",
                       case_dir=tmp_path / "case", progress=None)
@@ -209,7 +210,7 @@ def test_particle_run_conserves_solids_and_meets_the_contract(tmp_path):
 
 @needs_openfoam
 def test_resume_after_interruption_gives_the_same_run(tmp_path):
-    case = tfm.TfmCase(PHI, E, RE, 6.0, 1.0, seed=5)
+    case = RunCase(PHI, E, RE, 6.0, 1.0, seed=5)
     settings = tfm.TfmSettings(n_modes=2, output_interval=0.25)
     full = tfm.run_tfm(case, settings, tmp_path / "full.nc", case_dir=tmp_path / "a",
                        progress=None)
@@ -232,14 +233,14 @@ def test_resume_after_interruption_gives_the_same_run(tmp_path):
     np.testing.assert_allclose(b["dphi_max"].values, a["dphi_max"].values, rtol=1e-6)
     assert b.attrs["resumed"] == 1
     with pytest.raises(ValueError, match="other parameters"):
-        tfm.run_tfm(tfm.TfmCase(PHI, 0.8, RE, 6.0, 1.0, seed=5), settings, tmp_path / "c.nc",
+        tfm.run_tfm(RunCase(PHI, 0.8, RE, 6.0, 1.0, seed=5), settings, tmp_path / "c.nc",
                     case_dir=tmp_path / "b", progress=None)
 
 
 @needs_openfoam
 @needs_mpi
 def test_two_ranks_match_serial(tmp_path):
-    case = tfm.TfmCase(PHI, E, RE, 6.0, 0.5, seed=11)
+    case = RunCase(PHI, E, RE, 6.0, 0.5, seed=11)
     settings = tfm.TfmSettings(n_modes=2, output_interval=0.25)
     import xarray as xr
 
@@ -255,7 +256,7 @@ def test_two_ranks_match_serial(tmp_path):
 
 @needs_openfoam
 def test_divergence_is_reported_and_the_log_kept(tmp_path):
-    case = tfm.TfmCase(PHI, E, RE, 6.0, 0.5, seed=3)
+    case = RunCase(PHI, E, RE, 6.0, 0.5, seed=3)
     settings = tfm.TfmSettings(n_modes=2)
     fields = tfm.load_initial_fields("particles", case, settings)
     fields.theta[2, 2, 2] = -1.0  # sqrt(Theta) of a negative Theta: NaN, trapped (SIGFPE)
@@ -278,7 +279,7 @@ def test_divergence_is_reported_and_the_log_kept(tmp_path):
 def test_uniform_hcst_to_t20_within_two_percent(tmp_path):
     from hcsflow.output import read_run
 
-    case = tfm.TfmCase(PHI, E, RE, 8.0, 20.0)
+    case = RunCase(PHI, E, RE, 8.0, 20.0)
     ds = read_run(tfm.run_tfm(case, tfm.TfmSettings(), tmp_path / "u.nc", initial="uniform",
                               progress=None))
     for t in (5.0, 10.0, 20.0):

@@ -116,6 +116,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hcsflow.case import RunCase
+
 TEMPLATE_DIR = Path(__file__).resolve().parents[2] / "templates" / "tfm"
 """Directory of the jinja2 case templates."""
 
@@ -163,37 +165,6 @@ class TfmError(RuntimeError):
 
 
 # --------------------------------------------------------------------------- parameters
-
-
-@dataclass(frozen=True)
-class TfmCase:
-    """The physical case: nondimensional in ``d``, ``rho_s`` and ``T0``.
-
-    ``phi`` mean solids fraction, ``restitution`` normal restitution ``e``, ``re_t0`` initial
-    thermal Reynolds number, ``box_length`` ``L/d``, ``t_end`` final ``t*``, ``rho_star``
-    ``rho_s/rho_f``; ``seed``/``replicate`` identify the initial particle state.
-    """
-
-    phi: float
-    restitution: float
-    re_t0: float
-    box_length: float
-    t_end: float
-    rho_star: float = 1000.0
-    seed: int = 0
-    replicate: int = 0
-
-    def __post_init__(self) -> None:
-        _check_range("phi", self.phi, 0.0, 0.5, low_open=True, high_open=True)
-        _check_range("restitution", self.restitution, 0.0, 1.0, low_open=True)
-        _check_range("re_t0", self.re_t0, 0.0, math.inf, low_open=True)
-        _check_range("box_length", self.box_length, 0.0, math.inf, low_open=True)
-        _check_range("t_end", self.t_end, 0.0, math.inf, low_open=True)
-        _check_range("rho_star", self.rho_star, 0.0, math.inf, low_open=True)
-        for name in ("seed", "replicate"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise ValueError(f"{name} = {value!r} is out of range: must be an integer >= 0")
 
 
 @dataclass(frozen=True)
@@ -325,7 +296,7 @@ def openfoam_drag_rate(phi: float, re_t0: float, rho_star: float) -> float:
     return float(36.0 * (1.0 - phi) * theory.beetstra_drag(phi, 0.0) / (rho_star * re_t0))
 
 
-def thermal_drag_schedule(case: TfmCase, settings: TfmSettings) -> list[ScheduleSegment]:
+def thermal_drag_schedule(case: RunCase, settings: TfmSettings) -> list[ScheduleSegment]:
     """Piecewise-constant GTSH damping rate ``B'(t*)`` and its ``Sp`` (see the module doc).
 
     Segment ends are placed where ``sqrt(y_HCSt)`` has changed by ``schedule_tolerance``
@@ -373,7 +344,7 @@ def thermal_drag_schedule(case: TfmCase, settings: TfmSettings) -> list[Schedule
 # --------------------------------------------------------------------------- units
 
 
-def solver_units(case: TfmCase, settings: TfmSettings):  # -> theory.SolverUnits
+def solver_units(case: RunCase, settings: TfmSettings):  # -> theory.SolverUnits
     """The SI unit system of the case (:func:`hcsflow.theory.si_units`)."""
     from hcsflow import theory
 
@@ -381,7 +352,7 @@ def solver_units(case: TfmCase, settings: TfmSettings):  # -> theory.SolverUnits
                            settings.gas_viscosity)
 
 
-def beta_si(case: TfmCase, settings: TfmSettings) -> float:
+def beta_si(case: RunCase, settings: TfmSettings) -> float:
     """OpenFOAM's Beetstra ``K`` at ``phi`` and zero slip, ``kg m^-3 s^-1``:
     ``18 mu_f phi (1-phi) F(phi, 0)/d^2``."""
     from hcsflow import theory
@@ -555,13 +526,13 @@ def cell_decomposition(n_cells: int, n_procs: int) -> NDArray[np.int64]:
     return np.repeat(rank_of_layer, n_cells * n_cells).astype(np.int64)
 
 
-def case_fingerprint(case: TfmCase, settings: TfmSettings, initial: str) -> dict[str, Any]:
+def case_fingerprint(case: RunCase, settings: TfmSettings, initial: str) -> dict[str, Any]:
     """What must match for a case directory to be resumed."""
     return {"case": asdict(case), "settings": asdict(settings), "initial": initial,
             "solver": SOLVER, "foam_version": FOAM_VERSION}
 
 
-def write_case(case_dir: str | os.PathLike[str], case: TfmCase, settings: TfmSettings,
+def write_case(case_dir: str | os.PathLike[str], case: RunCase, settings: TfmSettings,
                fields: InitialFields, n_procs: int = 1) -> Path:
     """Render the OpenFOAM case from the templates into ``case_dir`` (created; must be empty).
 
@@ -902,7 +873,7 @@ def check_snapshot(snap: Snapshot, alpha_max: float) -> str | None:
     return None
 
 
-def output_snapshots(case_dir: str | os.PathLike[str], case: TfmCase, settings: TfmSettings
+def output_snapshots(case_dir: str | os.PathLike[str], case: RunCase, settings: TfmSettings
                      ) -> list[Snapshot]:
     """The snapshots at the output times ``0, dt_out, 2 dt_out, ... <= t_end`` (other written
     times, if any, are skipped)."""
@@ -921,7 +892,7 @@ def output_snapshots(case_dir: str | os.PathLike[str], case: TfmCase, settings: 
     return snaps
 
 
-def diagnostics(snaps: Sequence[Snapshot], case: TfmCase, settings: TfmSettings
+def diagnostics(snaps: Sequence[Snapshot], case: RunCase, settings: TfmSettings
                 ) -> dict[str, NDArray[np.float64]]:
     """Time series of the diagnostics (nondimensional) from the snapshots."""
     t = np.array([s.t_star for s in snaps])
@@ -939,7 +910,7 @@ def diagnostics(snaps: Sequence[Snapshot], case: TfmCase, settings: TfmSettings
     }
 
 
-def run_attrs(case: TfmCase, settings: TfmSettings, initial: str, n_procs: int,
+def run_attrs(case: RunCase, settings: TfmSettings, initial: str, n_procs: int,
               extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Attributes of a run file: every parameter, the settings and the model description."""
     units = solver_units(case, settings)
@@ -965,7 +936,7 @@ def run_attrs(case: TfmCase, settings: TfmSettings, initial: str, n_procs: int,
     return attrs
 
 
-def run_dataset_from_case(case_dir: str | os.PathLike[str], case: TfmCase,
+def run_dataset_from_case(case_dir: str | os.PathLike[str], case: RunCase,
                           settings: TfmSettings, initial: str, n_procs: int = 1,
                           extra_attrs: Mapping[str, Any] | None = None):  # -> xr.Dataset
     """Read the written times of a finished case into the run-output contract."""
@@ -1007,7 +978,7 @@ def run_dataset_from_case(case_dir: str | os.PathLike[str], case: TfmCase,
     return ds
 
 
-def _theory_curve(t: NDArray[np.float64], case: TfmCase, settings: TfmSettings
+def _theory_curve(t: NDArray[np.float64], case: RunCase, settings: TfmSettings
                   ) -> NDArray[np.float64]:
     from hcsflow import theory
 
@@ -1019,7 +990,7 @@ def _theory_curve(t: NDArray[np.float64], case: TfmCase, settings: TfmSettings
 # --------------------------------------------------------------------------- the run
 
 
-def load_initial_fields(initial: str | os.PathLike[str], case: TfmCase, settings: TfmSettings
+def load_initial_fields(initial: str | os.PathLike[str], case: RunCase, settings: TfmSettings
                         ) -> InitialFields:
     """``"uniform"``, or a path to an initial-state file of :mod:`hcsflow.initial`, or
     ``"particles"`` (the state generated from ``(phi, box_length, seed)``)."""
@@ -1051,7 +1022,7 @@ def default_case_dir(out: str | os.PathLike[str]) -> Path:
     return p.parent / f".{p.name}.case"
 
 
-def run_tfm(case: TfmCase, settings: TfmSettings, out: str | os.PathLike[str], *,
+def run_tfm(case: RunCase, settings: TfmSettings, out: str | os.PathLike[str], *,
             initial: str | os.PathLike[str] = "particles", case_dir: str | os.PathLike[str]
             | None = None, n_procs: int = 1, keep_case: bool = False,
             solver_log: str | os.PathLike[str] | None = None,
@@ -1157,14 +1128,14 @@ def plot_dphi_max(runs: Sequence[Any], labels: Sequence[str], out: str | os.Path
     return target
 
 
-CLUSTERING_CASE = TfmCase(phi=0.2, restitution=0.5, re_t0=30.0, box_length=12.0, t_end=30.0,
+CLUSTERING_CASE = RunCase(phi=0.2, restitution=0.5, re_t0=30.0, box_length=12.0, t_end=30.0,
                           seed=11)
 """A case that clusters within minutes: on the 1 d grid dphi_max goes 0.23 -> 0.19 (t* = 8)
 -> 0.33 (t* = 30) -> 0.56 (t* = 60), R1/R2 >> 1 throughout."""
 
 
 def clustering_study(workdir: str | os.PathLike[str], png: str | os.PathLike[str],
-                     case: TfmCase = CLUSTERING_CASE, cell_sizes: Sequence[float] = (1.0, 0.5),
+                     case: RunCase = CLUSTERING_CASE, cell_sizes: Sequence[float] = (1.0, 0.5),
                      n_procs: int = 1, progress: Callable[[str], None] | None = print
                      ) -> list[Any]:
     """Run ``case`` from the same particle state on grids of ``cell_sizes`` (d and d/2) and
@@ -1225,12 +1196,12 @@ def _add_settings_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gas-viscosity", type=float, default=d.gas_viscosity, help="mu_f in Pa s")
 
 
-def _case_from_args(args: argparse.Namespace) -> TfmCase:
+def _case_from_args(args: argparse.Namespace) -> RunCase:
     from hcsflow.config import ConfigError, check_case_arguments
 
     check_case_arguments(args)
     try:
-        return TfmCase(args.phi, args.restitution, args.re_t0, args.box_length, args.t_end,
+        return RunCase(args.phi, args.restitution, args.re_t0, args.box_length, args.t_end,
                        args.rho_star, args.seed, args.replicate)
     except ValueError as err:
         raise ConfigError(str(err)) from None
@@ -1294,7 +1265,7 @@ def benchmark(box_length: float = 16.0, t_end: float = 1.0, n_procs: Sequence[in
     """
     import tempfile
 
-    case = TfmCase(0.2, 0.9, 5.0, box_length, t_end, seed=11)
+    case = RunCase(0.2, 0.9, 5.0, box_length, t_end, seed=11)
     settings = TfmSettings(output_interval=t_end / 2)
     n = n_cells_per_side(box_length, settings.cell_size)
     fields = load_initial_fields("particles", case, settings)

@@ -24,7 +24,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
-from hcsflow.config import ConfigError, check_case_arguments
+from hcsflow.config import ConfigError, check_case_arguments, check_setting
 
 # numerical settings offered on the command line, with the defaults of CFDDEMSettings
 _CLI_SETTINGS = ("dem_substeps", "cell_size", "skin", "drift_interval", "output_interval",
@@ -155,14 +155,10 @@ def _run_cli(args: argparse.Namespace) -> int:
     check_case_arguments(args)
     if args.box_length <= 2.0:
         raise ConfigError(f"--box-length = {args.box_length} is too small: must be > 2")
-    for key in ("cell_size", "skin", "drift_interval", "output_interval"):
-        if getattr(args, key) <= 0:
-            raise ConfigError(f"--{key.replace('_', '-')} = {getattr(args, key)} is not "
-                              "allowed: it must be > 0")
+    for key in DEFAULTS:  # the ranges of the config's cfd_dem section
+        check_setting("cfd_dem", key, getattr(args, key), "--" + key.replace("_", "-"))
     if args.n_procs < 1:
         raise ConfigError(f"--np = {args.n_procs} is not allowed: must be >= 1")
-    if args.dem_substeps < 1:
-        raise ConfigError(f"--dem-substeps = {args.dem_substeps} is not allowed: must be >= 1")
     if args.initial is not None and not args.initial.exists():
         raise ConfigError(f"--initial = {str(args.initial)!r} does not exist")
     case = CFDDEMCase(phi=args.phi, restitution=args.restitution, re_t0=args.re_t0,

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hcsflow.case import RunCase
+
 
 @dataclass
 class CFDDEMSettings:
@@ -24,16 +26,9 @@ class CFDDEMSettings:
     coll_fraction: float = 10.0
 
 
-@dataclass
-class CFDDEMCase:
-    """Physical parameters of a run (nondimensional)."""
+@dataclass(frozen=True)
+class CFDDEMCase(RunCase):
+    """The physical case of :class:`hcsflow.case.RunCase`, plus ``granular`` (no gas:
+    ``rho* -> infinity``, for Haff's law)."""
 
-    phi: float
-    restitution: float
-    re_t0: float
-    box_length: float
-    t_end: float
-    rho_star: float = 1000.0
-    seed: int = 0
-    replicate: int = 0
     granular: bool = False

@@ -42,19 +42,13 @@ _SCHEMA_DEFAULTS = {"resolution": 8, "magic": 0.1875, "device": "cpu", "dtype": 
 
 
 def _checked(args: argparse.Namespace) -> None:
-    from hcsflow.config import ConfigError, check_value
+    """The case and the numerical settings against the config schema's ranges."""
+    from hcsflow.config import check_case_arguments, check_setting
 
-    for key, label in (("phi", "--phi"), ("restitution", "--restitution"),
-                       ("re_t0", "--re-t0"), ("box_length", "--box-length"),
-                       ("rho_star", "--rho-star"), ("t_end", "--t-end")):
-        if hasattr(args, key):
-            check_value(key, getattr(args, key), label)
-    drift = getattr(args, "drift_interval", None)
-    if drift is not None and not (drift >= 0.0 and drift < float("inf")):
-        raise ConfigError(f"--drift-interval = {drift} must be a finite number >= 0 (t*)")
-    res = getattr(args, "resolution", None)
-    if res is not None and not 4 <= res <= 64:
-        raise ConfigError(f"--resolution = {res} must be an integer in [4, 64]")
+    check_case_arguments(args)
+    for key in ("resolution", "magic", "velocity_scale", "output_interval", "lub_cutoff",
+                "epsilon", "drift_interval"):
+        check_setting("dns", key, getattr(args, key), "--" + key.replace("_", "-"))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
