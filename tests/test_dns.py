@@ -430,4 +430,11 @@ def test_hcs_follows_hcst(tmp_path):
         np.testing.assert_array_equal(ds["t_star"].values, t)
     mean = np.mean([ds["T_ratio"].values for ds in runs], axis=0)
     hcst = theory.temperature_ratio(t, 0.2, 0.9, 5.0, 1000.0)
+    for k, ds in enumerate(runs):  # printed with -s, for the docs
+        dev = ds["T_ratio"].values / hcst - 1
+        print(f"replicate {k}: largest T/T_HCSt - 1 = {dev[np.abs(dev).argmax()]:+.4f} at t* = "
+              f"{t[np.abs(dev).argmax()]:g}, at t* = 20: {dev[-1]:+.4f}; drift removed "
+              f"{ds.attrs['drift_removed_fluid_max']:.2e} (fluid), momentum error "
+              f"{float(ds['momentum_error'].max()):.2e}")
+    print(f"mean of 3: largest deviation {np.abs(mean / hcst - 1).max():.4f}")
     assert np.abs(mean / hcst - 1).max() < 0.15
