@@ -132,77 +132,11 @@ def _unflatten(flat: int, ny: int, nz: int) -> tuple[int, int, int]:
 
 
 @numba.njit(cache=True)
-def _uncover_serial(owner, solid, positions, radius, cap):
-    """Uncovering pass of :func:`update_owner`, one sphere after the other (fallback path)."""
-    nx, ny, nz = owner.shape
-    r2 = radius * radius
-    m = int(math.ceil(radius)) + 2
-    unc = np.empty((cap, 4), np.int64)
-    n_unc = 0
-    for p in range(positions.shape[0]):
-        cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
-        ix, iy, iz = int(math.floor(cx)), int(math.floor(cy)), int(math.floor(cz))
-        for i in range(ix - m, ix - m + min(2 * m + 2, nx)):
-            dx = _wrap(i - cx, nx)
-            for j in range(iy - m, iy - m + min(2 * m + 2, ny)):
-                dy = _wrap(j - cy, ny)
-                for k in range(iz - m, iz - m + min(2 * m + 2, nz)):
-                    dz = _wrap(k - cz, nz)
-                    a, b, c = i % nx, j % ny, k % nz
-                    if owner[a, b, c] != p:
-                        continue
-                    if dx * dx + dy * dy + dz * dz >= r2:
-                        owner[a, b, c] = -1
-                        solid[a, b, c] = 0
-                        unc[n_unc, 0] = a
-                        unc[n_unc, 1] = b
-                        unc[n_unc, 2] = c
-                        unc[n_unc, 3] = p
-                        n_unc += 1
-                        if n_unc == cap:
-                            raise RuntimeError("a sphere moved more than one node in a step")
-    return unc[:n_unc].copy()
-
-
-@numba.njit(cache=True)
-def _cover_serial(owner, solid, positions, radius, cap):
-    """Covering pass of :func:`update_owner`, one sphere after the other (fallback path)."""
-    nx, ny, nz = owner.shape
-    r2 = radius * radius
-    m = int(math.ceil(radius)) + 2
-    cov = np.empty((cap, 4), np.int64)
-    n_cov = 0
-    for p in range(positions.shape[0]):
-        cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
-        ix, iy, iz = int(math.floor(cx)), int(math.floor(cy)), int(math.floor(cz))
-        for i in range(ix - m, ix - m + min(2 * m + 2, nx)):
-            dx = _wrap(i - cx, nx)
-            for j in range(iy - m, iy - m + min(2 * m + 2, ny)):
-                dy = _wrap(j - cy, ny)
-                for k in range(iz - m, iz - m + min(2 * m + 2, nz)):
-                    dz = _wrap(k - cz, nz)
-                    if dx * dx + dy * dy + dz * dz >= r2:
-                        continue
-                    a, b, c = i % nx, j % ny, k % nz
-                    if owner[a, b, c] == -1:
-                        owner[a, b, c] = p
-                        solid[a, b, c] = 1
-                        cov[n_cov, 0] = a
-                        cov[n_cov, 1] = b
-                        cov[n_cov, 2] = c
-                        cov[n_cov, 3] = p
-                        n_cov += 1
-                        if n_cov == cap:
-                            raise RuntimeError("a sphere moved more than one node in a step")
-    return cov[:n_cov].copy()
-
-
-@numba.njit(cache=True)
 def _uncover_candidates(owner, p, centre, m, r2, out):
     """Nodes of sphere ``p`` in its box (half-width ``m``) no longer inside it, in box order.
 
-    Stores flat indices ``(a ny + b) nz + c`` in ``out``; returns their number, or -1 when
-    ``out`` is too small. Reads ``owner`` only.
+    Stores flat indices ``(a ny + b) nz + c`` in ``out`` (as long as the box holds nodes);
+    returns their number. Reads ``owner`` only.
     """
     nx, ny, nz = owner.shape
     xi, xo = _box_axis(centre[0], m, nx)
@@ -223,8 +157,6 @@ def _uncover_candidates(owner, p, centre, m, r2, out):
                     continue
                 dz = zo[tk]
                 if dxy + dz * dz >= r2:  # the sum of mark_owner, in the same order
-                    if n == out.shape[0]:
-                        return -1
                     out[n] = (a * ny + b) * nz + c
                     n += 1
     return n
@@ -234,7 +166,7 @@ def _uncover_candidates(owner, p, centre, m, r2, out):
 def _cover_candidates(owner, centre, m, r2, out):
     """Fluid nodes inside the sphere at ``centre`` (box half-width ``m``), in box order.
 
-    Stores flat indices in ``out``; returns their number, or -1 when ``out`` is too small.
+    Stores flat indices in ``out`` (as long as the box holds nodes); returns their number.
     Reads ``owner`` only.
     """
     nx, ny, nz = owner.shape
@@ -258,8 +190,6 @@ def _cover_candidates(owner, centre, m, r2, out):
                     continue
                 c = zi[tk + 1]
                 if owner[a, b, c] == -1:
-                    if n == out.shape[0]:
-                        return -1
                     out[n] = (a * ny + b) * nz + c
                     n += 1
     return n
@@ -293,7 +223,7 @@ def update_owner(owner, solid, positions, radius):
     from :data:`PARALLEL_MIN_SPHERES` spheres on) into per-sphere lists, reading ``owner``
     only; uncovered nodes (each owned by one sphere) are then released the same way, covered
     nodes are claimed one sphere after the other (a node inside two spheres goes to the lower
-    index). Spheres with more changed nodes than the lists hold fall back to a serial pass.
+    index). Each list holds as many nodes as a sphere's box, so it cannot overflow.
     """
     nx, ny, nz = owner.shape
     r2 = radius * radius
@@ -301,7 +231,7 @@ def update_owner(owner, solid, positions, radius):
     n_p = positions.shape[0]
     side = 2 * m + 2
     cap = max(n_p, 1) * 6 * side * side  # > the surface nodes of every sphere
-    per = min(6 * side * side, min(side, nx) * min(side, ny) * min(side, nz))
+    per = min(side, nx) * min(side, ny) * min(side, nz)  # the nodes of one sphere's box
     buf = np.empty((n_p, per), np.int64)
     count = np.empty(n_p + 1, np.int64)
     count[0] = 0
@@ -311,27 +241,22 @@ def update_owner(owner, solid, positions, radius):
     else:
         for p in prange(n_p):
             count[p + 1] = _uncover_candidates(owner, p, positions[p], m, r2, buf[p])
-    if n_p > 0 and count[1:].min() < 0:
-        unc = _uncover_serial(owner, solid, positions, radius, cap)
-    else:
-        start = np.cumsum(count)
-        if start[n_p] >= cap:
-            raise RuntimeError("a sphere moved more than one node in a step")
-        unc = np.empty((start[n_p], 4), np.int64)
-        if n_p < PARALLEL_MIN_SPHERES:
-            for p in range(n_p):
-                _release(owner, solid, p, buf[p], count[p + 1], unc, start[p])
-        else:  # each node has one owner: no two spheres write the same node
-            for p in prange(n_p):
-                _release(owner, solid, p, buf[p], count[p + 1], unc, start[p])
+    start = np.cumsum(count)
+    if start[n_p] >= cap:
+        raise RuntimeError("a sphere moved more than one node in a step")
+    unc = np.empty((start[n_p], 4), np.int64)
+    if n_p < PARALLEL_MIN_SPHERES:
+        for p in range(n_p):
+            _release(owner, solid, p, buf[p], count[p + 1], unc, start[p])
+    else:  # each node has one owner: no two spheres write the same node
+        for p in prange(n_p):
+            _release(owner, solid, p, buf[p], count[p + 1], unc, start[p])
     if n_p < PARALLEL_MIN_SPHERES:
         for p in range(n_p):
             count[p + 1] = _cover_candidates(owner, positions[p], m, r2, buf[p])
     else:
         for p in prange(n_p):
             count[p + 1] = _cover_candidates(owner, positions[p], m, r2, buf[p])
-    if n_p > 0 and count[1:].min() < 0:
-        return unc, _cover_serial(owner, solid, positions, radius, cap)
     total = count.sum()
     cov = np.empty((total, 4), np.int64)
     n_cov = 0
