@@ -211,19 +211,22 @@ def test_drift_removal_takes_out_mean_momentum():
                      inertia=0.4 * mass * 9.0, restitution=0.8, lub_cutoff=0.5,
                      lub_epsilon=0.05, galilean=False, drift_every=25)
     sim.ops.fill_equilibrium(sim.f, 1.0, (0.01, -0.004, 0.002))
+    # fluid_totals is a parallel sum of ~1e5 terms whose order varies between calls: two calls
+    # on the same populations differ by ~1e-13 relative, hence relative bounds below.
+    scale = mass * np.abs(velocities).sum()
     m0, j0 = sim.fluid_totals()
     p0 = sim.total_momentum()
     removed_p, removed_f = sim.remove_drift()
     m1, j1 = sim.fluid_totals()
-    np.testing.assert_allclose(removed_f, j0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(removed_f, j0, rtol=0, atol=1e-12 * np.abs(j0).max())
     np.testing.assert_allclose(removed_p, mass * velocities.sum(axis=0), rtol=1e-14)
     assert abs(m1 - m0) < 1e-12 * m0
     assert np.abs(j1).max() < 1e-12 * np.abs(j0).max()
     assert np.abs(sim.velocities.mean(axis=0)).max() < 1e-17
-    np.testing.assert_allclose(sim.total_momentum() + sim.removed_momentum, p0, atol=1e-12)
+    np.testing.assert_allclose(sim.total_momentum() + sim.removed_momentum, p0, rtol=0,
+                               atol=1e-12 * scale)
     sim.run(100)
     assert len(sim.drift_log) == 1 + 4
-    scale = mass * np.abs(velocities).sum()
     err = np.abs(sim.total_momentum() + sim.removed_momentum - p0).max()
     assert err < 1e-11 * scale, err
     assert np.abs(sim.fluid_totals()[1]).max() < 1e-11 * scale  # the last removal was at 100
