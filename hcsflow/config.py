@@ -243,13 +243,15 @@ def check_value(key: str, value: Any, label: str | None = None) -> Any:
     if key not in defs:
         raise KeyError(f"no schema definition for {key!r}; known: {sorted(defs)}")
     node = _resolve(defs[key], root)
-    values = value if isinstance(value, list) else [value]
-    validator = jsonschema.Draft202012Validator(node)
-    for v in values:
-        if not validator.is_valid(v):
-            raise ConfigError(f"{label or key} = {v!r} is not allowed: it must be "
-                              f"{_range_text(node)}")
+    for v in value if isinstance(value, list) else [value]:
+        _check_node(node, v, label or key)
     return value
+
+
+def _check_node(node: dict[str, Any], value: Any, label: str) -> None:
+    """ConfigError naming ``label`` and the range unless ``value`` fits the schema ``node``."""
+    if not jsonschema.Draft202012Validator(node).is_valid(value):
+        raise ConfigError(f"{label} = {value!r} is not allowed: it must be {_range_text(node)}")
 
 
 def check_setting(section: str, key: str, value: Any, label: str | None = None) -> Any:
@@ -261,10 +263,7 @@ def check_setting(section: str, key: str, value: Any, label: str | None = None) 
         node = root["properties"][section]["properties"][key]
     except KeyError:
         raise KeyError(f"no schema entry {section}.{key}") from None
-    node = _resolve(node, root)
-    if not jsonschema.Draft202012Validator(node).is_valid(value):
-        raise ConfigError(f"{label or section + '.' + key} = {value!r} is not allowed: it must "
-                          f"be {_range_text(node)}")
+    _check_node(_resolve(node, root), value, label or f"{section}.{key}")
     return value
 
 
