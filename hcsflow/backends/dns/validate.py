@@ -291,17 +291,17 @@ def settling_validation(
     g_series: list[float] = []
     w_series: list[float] = []
     travelled = np.zeros(3)
+    n_fluid = n_fluid0
     for step in range(relax_steps + window_steps):
-        n_fluid = int(np.count_nonzero(sim.solid_host == 0))
         g = f_ext / n_fluid
         sim.fluid_force = tuple(float(c) for c in -g * direction)
         sim.step()
         travelled += sim.velocities[0]
+        n_fluid = int(np.count_nonzero(sim.solid_host == 0))  # after the sphere has moved
         if step >= relax_steps and (step - relax_steps) % sample_every == 0:
             mass_f, j = sim.fluid_totals()
-            n_f = int(np.count_nonzero(sim.solid_host == 0))
-            u_fluid = (j + 0.5 * g * direction * n_f) / mass_f
-            w_series.append(float((sim.velocities[0] - u_fluid) @ direction) * n_f / n**3)
+            u_fluid = (j + 0.5 * g * direction * n_fluid) / mass_f
+            w_series.append(float((sim.velocities[0] - u_fluid) @ direction) * n_fluid / n**3)
             g_series.append(g)
     g_arr = np.asarray(g_series)
     w_arr = np.asarray(w_series)
