@@ -178,27 +178,16 @@ def set_nodes(solid, nodes_p, value):
 
 
 @cuda.jit
-def mark_pending(solid, nodes_p):
-    """Mark the nodes to refill (``solid == 0`` becomes 2) so they are not counted as fluid."""
+def relabel(solid, nodes_p, old, new):
+    """``solid = new`` at the rows of ``nodes_p`` where ``solid == old``: 0 -> 2 marks the nodes
+    to refill as pending (not counted as fluid neighbours), 2 -> 0 undoes it."""
     s = cuda.grid(1)
     if s < nodes_p.shape[0]:
         a = nodes_p[s, 0]
         b = nodes_p[s, 1]
         c = nodes_p[s, 2]
-        if solid[a, b, c] == 0:
-            solid[a, b, c] = 2
-
-
-@cuda.jit
-def unmark_pending(solid, nodes_p):
-    """Undo :func:`mark_pending`."""
-    s = cuda.grid(1)
-    if s < nodes_p.shape[0]:
-        a = nodes_p[s, 0]
-        b = nodes_p[s, 1]
-        c = nodes_p[s, 2]
-        if solid[a, b, c] == 2:
-            solid[a, b, c] = 0
+        if solid[a, b, c] == old:
+            solid[a, b, c] = new
 
 
 @cuda.jit
@@ -326,9 +315,9 @@ class CudaOps:
         d_nodes = cuda.to_device(nodes_p)
         d_out = cuda.to_device(out)
         grid = (blocks(n), THREADS)
-        mark_pending[grid](solid, d_nodes)
+        relabel[grid](solid, d_nodes, 0, 2)
         refill[grid](f, solid, d_nodes, cuda.to_device(u_nodes), d_out)
-        unmark_pending[grid](solid, d_nodes)
+        relabel[grid](solid, d_nodes, 2, 0)
         return d_out.copy_to_host()
 
     def shift_velocity(self, f, solid, du: np.ndarray) -> None:
