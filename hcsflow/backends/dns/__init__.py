@@ -35,7 +35,9 @@ Command-line registration is light: nothing here compiles kernels at import.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+from collections.abc import Iterator
 from typing import Any
 
 _SCHEMA_DEFAULTS = {"resolution": 8, "magic": 0.1875, "device": "cpu", "dtype": "float64"}
@@ -51,41 +53,46 @@ def _checked(args: argparse.Namespace) -> None:
         check_setting("dns", key, getattr(args, key), "--" + key.replace("_", "-"))
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from hcsflow.backends.dns.hcs import main_run
+@contextlib.contextmanager
+def _refused_as_config_error() -> Iterator[None]:
+    """A ValueError of the backend (a bad argument, named in its message) becomes a
+    ConfigError, which the command line reports as a usage error."""
     from hcsflow.config import ConfigError
 
-    _checked(args)
     try:
-        return main_run(args)
+        yield
+    except ConfigError:
+        raise
     except ValueError as err:
         raise ConfigError(str(err)) from err
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from hcsflow.backends.dns.hcs import main_run
+
+    _checked(args)
+    with _refused_as_config_error():
+        return main_run(args)
 
 
 def _cmd_drag(args: argparse.Namespace) -> int:
     from hcsflow.backends.dns.validate import drag_validation
-    from hcsflow.config import ConfigError
 
-    try:
+    with _refused_as_config_error():
         out = drag_validation(args.phi, args.resolution, nu=args.nu, magic=args.magic,
                               dtype=args.dtype, device=args.device)
-    except ValueError as err:
-        raise ConfigError(str(err)) from err
     _print(out, args.json)
     return 0
 
 
 def _cmd_settling(args: argparse.Namespace) -> int:
     from hcsflow.backends.dns.validate import settling_validation
-    from hcsflow.config import ConfigError
 
-    try:
+    with _refused_as_config_error():
         out = settling_validation(args.phi, args.resolution, nu=args.nu, magic=args.magic,
                                   density_ratio=args.density_ratio, slip=args.slip,
                                   galilean=not args.no_galilean_correction, dtype=args.dtype,
                                   device=args.device)
-    except ValueError as err:
-        raise ConfigError(str(err)) from err
     _print(out, args.json)
     return 0
 
@@ -101,14 +108,11 @@ def _cmd_momentum(args: argparse.Namespace) -> int:
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from hcsflow.backends.dns.bench import bench_lbm
-    from hcsflow.config import ConfigError
 
-    try:
+    with _refused_as_config_error():
         out = bench_lbm(args.size, args.dtype, device=args.device, steps=args.steps,
                         with_particles=args.with_particles, phi=args.phi,
                         resolution=args.resolution)
-    except ValueError as err:
-        raise ConfigError(str(err)) from err
     _print(out, args.json)
     return 0
 
