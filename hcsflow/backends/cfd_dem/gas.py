@@ -129,6 +129,21 @@ def _deposit(idx, w, v, n_cells, cell_volume, phi_c, flux_c):
             flux_c[2, c] += vol * vz
 
 
+@numba.njit(cache=True, inline="always")
+def _gas_velocity_at(idx, w, u_c, p):
+    """Gas velocity at particle ``p``: its cells' ``u_c`` with the trilinear weights ``w``."""
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    for k in range(8):
+        c = idx[p, k]
+        wk = w[p, k]
+        ux += wk * u_c[0, c]
+        uy += wk * u_c[1, c]
+        uz += wk * u_c[2, c]
+    return ux, uy, uz
+
+
 @numba.njit(cache=True, fastmath=True)
 def _drag_coefficients(idx, w, v, phi_c, u_c, mu_f, rho_f, phi_max, gamma, b_c, s_c):
     """Per-particle drag coefficient gamma_i and its spread B_c, S_c onto cells."""
@@ -136,16 +151,9 @@ def _drag_coefficients(idx, w, v, phi_c, u_c, mu_f, rho_f, phi_max, gamma, b_c, 
     s_c[:] = 0.0
     for p in range(idx.shape[0]):
         phi = 0.0
-        ux = 0.0
-        uy = 0.0
-        uz = 0.0
         for k in range(8):
-            c = idx[p, k]
-            wk = w[p, k]
-            phi += wk * phi_c[c]
-            ux += wk * u_c[0, c]
-            uy += wk * u_c[1, c]
-            uz += wk * u_c[2, c]
+            phi += w[p, k] * phi_c[idx[p, k]]
+        ux, uy, uz = _gas_velocity_at(idx, w, u_c, p)
         phi = min(max(phi, 1e-12), phi_max)
         eps = 1.0 - phi
         vx, vy, vz = v[p, 0], v[p, 1], v[p, 2]
@@ -165,15 +173,7 @@ def _drag_coefficients(idx, w, v, phi_c, u_c, mu_f, rho_f, phi_max, gamma, b_c, 
 @numba.njit(cache=True)
 def _particle_force(idx, w, v, u_c, gamma, force):
     for p in range(idx.shape[0]):
-        ux = 0.0
-        uy = 0.0
-        uz = 0.0
-        for k in range(8):
-            c = idx[p, k]
-            wk = w[p, k]
-            ux += wk * u_c[0, c]
-            uy += wk * u_c[1, c]
-            uz += wk * u_c[2, c]
+        ux, uy, uz = _gas_velocity_at(idx, w, u_c, p)
         g = gamma[p]
         force[p, 0] = g * (ux - v[p, 0])
         force[p, 1] = g * (uy - v[p, 1])
