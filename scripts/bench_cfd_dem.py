@@ -11,7 +11,8 @@ state (phi, L*), and reports:
 Each run is repeated ``--repeat`` times, alternating, and the best (smallest) time of each
 quantity is kept: on a shared machine the best of several is the least disturbed.
 
-Usage: ``python scripts/bench_cfd_dem.py [--phi 0.3] [--box-length 20] [--t-end 2] [--json]``.
+Usage: ``python scripts/bench_cfd_dem.py [--phi 0.3] [--box-length 20] [--t-end 2]
+[--thermal-drag none|wylie] [--json]``.
 """
 
 from __future__ import annotations
@@ -43,9 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--t-end", type=float, default=2.0)
     p.add_argument("--re-t0", type=float, default=5.0)
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--thermal-drag", default="none", choices=("none", "wylie"))
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    settings = CFDDEMSettings()
+    settings = CFDDEMSettings(thermal_drag=args.thermal_drag)
     with tempfile.TemporaryDirectory() as tmpdir:
         tmp = Path(tmpdir)
         initial = tmp / "initial.nc"
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         "phi": args.phi, "box_length": args.box_length, "t_end": args.t_end,
         "repeat": args.repeat,
         "n_particles": int(coupled["n_particles"]), "gas_cells": int(coupled["gas_cells"]),
-        "dem_substeps": settings.dem_substeps,
+        "dem_substeps": settings.dem_substeps, "thermal_drag": settings.thermal_drag,
         "particle_steps_per_s_dem_alone": alone["dem_particle_steps"] / alone["time_dem_seconds"],
         "particle_steps_per_s_coupled": coupled["dem_particle_steps"]
         / (coupled["time_dem_seconds"] + coupled["time_coupling_seconds"]),

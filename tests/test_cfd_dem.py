@@ -49,20 +49,15 @@ def test_granular_hcs_follows_haff(tmp_path):
     assert ds.attrs["granular"] == 1
 
 
-REPLICATES = 4
-
-
-@pytest.fixture(scope="module")
-def gas_solid_runs(tmp_path_factory):
-    """phi 0.2, e 0.9, Re_T0 5, L* 8 (196 spheres), t* 20: four replicates, two at a time.
+def _gas_solid_replicates(tmp, replicates, *extra_all):
+    """phi 0.2, e 0.9, Re_T0 5, L* 8 (196 spheres), t* 20: replicates 0..n-1, two at a time.
 
     Replicate 0 logs the momentum error of every coupling step and removes no drift.
     """
-    tmp = tmp_path_factory.mktemp("gs")
     base = ["--phi", 0.2, "--restitution", 0.9, "--re-t0", 5, "--box-length", 8, "--t-end", 20,
-            "--seed", 11]
+            "--seed", 11, *extra_all]
     procs, outs = [], []
-    for k in range(REPLICATES):
+    for k in range(replicates):
         out = tmp / f"rep{k}.nc"
         extra = ["--momentum-log", "--drift-interval", 1000] if k == 0 else []
         cmd = [sys.executable, "-m", "hcsflow", "run", "cfd-dem", "--out", str(out),
@@ -70,11 +65,23 @@ def gas_solid_runs(tmp_path_factory):
         procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                       text=True))
         outs.append(out)
-        if len(procs) % 2 == 0:
+        if len(procs) % 2 == 0 or k == replicates - 1:
             for p in procs[-2:]:
                 log = p.communicate(timeout=900)[0]
                 assert p.returncode == 0, log[-3000:]
     return [read_run(o) for o in outs]
+
+
+@pytest.fixture(scope="module")
+def gas_solid_runs(tmp_path_factory):
+    """The paper's CFD-DEM (mean drag only): four replicates."""
+    return _gas_solid_replicates(tmp_path_factory.mktemp("gs"), 4)
+
+
+@pytest.fixture(scope="module")
+def thermal_drag_runs(tmp_path_factory):
+    """With the thermal drag of Wylie et al. (``--thermal-drag wylie``): 24 replicates."""
+    return _gas_solid_replicates(tmp_path_factory.mktemp("gs_td"), 24, "--thermal-drag", "wylie")
 
 
 @pytest.fixture(scope="module")
@@ -106,22 +113,29 @@ def test_gas_solid_hcs_follows_its_own_drag_closure(gas_solid_runs):
     assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "CFD-DEM dissipates fluctuations by the mean drag (1-phi)F = 3.36 at phi 0.2, the GTSH HCSt "
-    "by R_diss = R0 + K Re_T = 3.94 + 0.53 Re_T (lubrication included), so it cools ~15-20% "
-    "less by t* = 20; see docs/cfd_dem.md"))
-def test_gas_solid_hcs_within_10_percent_of_gtsh_closed_form(gas_solid_runs):
-    t, temp = _replicate_mean(gas_solid_runs)
+def test_gas_solid_hcs_with_thermal_drag_within_10_percent_of_gtsh(thermal_drag_runs):
+    """With the thermal drag, the replicate mean follows the GTSH HCSt closed form within 10%.
+
+    Measured: at most +7% (t* = 20), one standard error of the mean of 24 0.8 points (round-off
+    alone, e.g. another order of a sum, moves the mean of 16 by 0.7 points); the same replicates
+    without gas run +6% above Haff's law (the soft contacts, docs/cfd_dem.md): the gas's share
+    of the excess is 0.7 +- 1.2 points.
+    """
+    t, temp = _replicate_mean(thermal_drag_runs)
     ref = theory.temperature_ratio(t, 0.2, 0.9, 5.0)
-    assert np.all(np.abs(temp / ref - 1.0) < 0.10)
+    ratio = temp / ref
+    assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
+    assert thermal_drag_runs[0].attrs["settings.thermal_drag"] == "wylie"
 
 
-def test_gas_solid_momentum_conserved_per_coupling_step(gas_solid_run):
+@pytest.mark.parametrize("runs", ["gas_solid_runs", "thermal_drag_runs"])
+def test_gas_solid_momentum_conserved_per_coupling_step(runs, request):
     """Particle + gas momentum change per coupling step / sum m|v| < 1e-10, no drift removal."""
-    err = gas_solid_run["momentum_error"].values
+    run = request.getfixturevalue(runs)[0]
+    err = run["momentum_error"].values
     assert err.size > 900
     assert err.max() < 1e-10
-    assert gas_solid_run.attrs["drift_removals"] == 0
+    assert run.attrs["drift_removals"] == 0
 
 
 def test_run_file_records_parameters(gas_solid_run):
@@ -141,10 +155,63 @@ def test_compiled_beetstra_matches_theory(phi, re):
     assert _beetstra(phi, re) == pytest.approx(theory.beetstra_drag(phi, re), rel=1e-12)
 
 
-def test_gas_coupling_conserves_momentum_exactly():
+@pytest.mark.parametrize("phi", [0.05, 0.2, 0.45])
+@pytest.mark.parametrize("re_t", [0.0, 0.7, 20.0])
+@pytest.mark.parametrize("k_form", ["mfix_exa", "mfix"])
+def test_compiled_r_diss_matches_theory(phi, re_t, k_form):
+    from hcsflow.backends.cfd_dem.gas import _r_diss
+
+    assert _r_diss(phi, re_t, k_form == "mfix_exa", np.log(0.02)) == pytest.approx(
+        theory.r_diss(phi, re_t, k_form=k_form, eps_m=0.02), rel=1e-12)
+
+
+def _initial_cloud():
+    """The shared initial state of phi 0.2, L* 20 (3056 spheres, no overlaps, T = 1)."""
+    from hcsflow.initial import initial_state_dataset
+
+    ds = initial_state_dataset(0.2, 20.0, 1)
+    return ds["position"].values, ds["velocity"].values, float(ds.attrs["phi_realised"])
+
+
+def test_thermal_drag_leaves_a_uniform_motion_to_the_mean_drag():
+    """All particles moving together (no velocity relative to the neighbours): the same force
+    with and without the thermal drag, to round-off."""
+    x, _, _ = _initial_cloud()
+    v = np.tile([0.3, -0.1, 0.2], (x.shape[0], 1))
+    forces = []
+    for mode in ("none", "wylie"):
+        gas = PeriodicGas(20.0, 10, 1e-3, 2e-4, 0.02, thermal_drag=mode)
+        f = np.empty_like(v)
+        gas.couple(x, v, f)
+        forces.append(f)
+    np.testing.assert_allclose(forces[1], forces[0], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("re_t", [0.05, 5.0])
+def test_thermal_drag_dissipates_a_maxwellian_at_r_diss(re_t):
+    """Initial state (T = 1, Maxwellian), gas at rest: the power of the drag, -sum F.v, is
+    3 pi mu_f R_diss(phi, Re_T) sum |v|^2 within 5% (measured +2%/+3%: the local solids
+    fraction varies about phi, and the neighbours' mean velocity adds noise to each
+    particle's Re); without the thermal drag it is the mean drag's, well below R_diss."""
+    x, v, phi = _initial_cloud()
+    rho_f = 1e-3
+    mu_f = rho_f / re_t
+    rate = {}
+    for mode in ("none", "wylie"):
+        gas = PeriodicGas(20.0, 10, rho_f, mu_f, 1e-4, thermal_drag=mode)
+        f = np.empty_like(v)
+        gas.couple(x, v, f)
+        rate[mode] = -np.sum(f * v) / (3.0 * np.pi * mu_f * np.sum(v * v))
+    r_diss = theory.r_diss(phi, re_t)
+    assert rate["wylie"] == pytest.approx(r_diss, rel=0.05)
+    assert rate["none"] < 0.9 * r_diss
+
+
+@pytest.mark.parametrize("thermal_drag", ["none", "wylie"])
+def test_gas_coupling_conserves_momentum_exactly(thermal_drag):
     """One gas coupling step: sum of particle drag impulses = -(gas momentum change), 1e-13."""
     rng = np.random.default_rng(3)
-    gas = PeriodicGas(6.0, 3, 1e-3, 2e-4, 0.02)
+    gas = PeriodicGas(6.0, 3, 1e-3, 2e-4, 0.02, thermal_drag=thermal_drag)
     gas.j[...] = rng.normal(0, 0.05, gas.j.shape)
     x = rng.uniform(-1, 7, (80, 3))
     v = rng.normal(0, 1, (80, 3))
@@ -218,10 +285,11 @@ def test_runaway_energy_stops_the_run(tmp_path):
     assert not out.exists()
 
 
-def test_two_mpi_ranks_match_serial_and_conserve_momentum(tmp_path):
+@pytest.mark.parametrize("thermal_drag", ["none", "wylie"])
+def test_two_mpi_ranks_match_serial_and_conserve_momentum(tmp_path, thermal_drag):
     """mpirun -np 2: LIGGGHTS splits the box, the gas fields are summed over ranks."""
     args = ["--phi", 0.2, "--restitution", 0.9, "--re-t0", 5, "--box-length", 10, "--t-end", 2,
-            "--seed", 3, "--momentum-log"]
+            "--seed", 3, "--momentum-log", "--thermal-drag", thermal_drag]
     serial, _ = _run(tmp_path, "serial", *args)
     parallel, _ = _run(tmp_path, "parallel", *args, "--np", 2)
     a, b = read_run(serial), read_run(parallel)
@@ -235,6 +303,9 @@ def test_bad_arguments_are_refused(tmp_path):
     _, proc = _run(tmp_path, "bad", "--phi", 0.7, "--restitution", 0.9, "--box-length", 6,
                    "--t-end", 1, check=False)
     assert proc.returncode == 2 and "--phi = 0.7" in proc.stderr
+    _, proc = _run(tmp_path, "bad", "--phi", 0.2, "--restitution", 0.9, "--box-length", 6,
+                   "--t-end", 1, "--thermal-drag", "koch", check=False)
+    assert proc.returncode == 2 and "--thermal-drag = 'koch' is not allowed" in proc.stderr
 
 
 def test_snapshots_and_vtk(tmp_path):

@@ -12,6 +12,7 @@ def cfd_dem_args(wildcards):
         "--drift-interval", s["drift_interval"], "--output-interval", s["output_interval"],
         "--snapshot-interval", s["snapshot_interval"],
         "--checkpoint-minutes", s["checkpoint_minutes"], "--coll-fraction", s["coll_fraction"],
+        "--thermal-drag", s["thermal_drag"], "--k-form", s["k_form"], "--eps-m", s["eps_m"],
     ]
     if not s["gas_advection"]:
         args.append("--no-gas-advection")

@@ -253,6 +253,20 @@ properties:
         description: Include the gas's advection term div(eps u u) (explicit, conservative).
         type: boolean
         default: true
+      thermal_drag:
+        description: >
+          Viscous damping of each particle's velocity relative to its neighbours: "none" (the
+          paper's CFD-DEM, the mean drag law only) or "wylie" (damped by R_diss = R0 + K Re_T
+          of Wylie, Koch & Ladd, as the GTSH model's thermal drag; docs/cfd_dem.md).
+        type: string
+        enum: [none, wylie]
+        default: none
+      k_form:
+        description: K(phi) form of R_diss in the thermal drag (thermal_drag "wylie").
+        $ref: "#/$defs/k_form"
+      eps_m:
+        description: Lubrication cut-off of R0(phi) in the thermal drag (thermal_drag "wylie").
+        $ref: "#/$defs/eps_m"
 
   tfm:
     description: Numerical settings of the KT-TFM (OpenFOAM reactingTwoPhaseEulerFoam).

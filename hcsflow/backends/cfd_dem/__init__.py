@@ -28,7 +28,8 @@ from hcsflow.config import ConfigError, check_case_arguments, check_setting
 
 # numerical settings offered on the command line, with the defaults of CFDDEMSettings
 _CLI_SETTINGS = ("dem_substeps", "cell_size", "skin", "drift_interval", "output_interval",
-                 "snapshot_interval", "checkpoint_minutes", "coll_fraction")
+                 "snapshot_interval", "checkpoint_minutes", "coll_fraction", "thermal_drag",
+                 "k_form", "eps_m")
 DEFAULTS = {f.name: f.default for f in fields(CFDDEMSettings) if f.name in _CLI_SETTINGS}
 
 

@@ -21,6 +21,19 @@ coupling step ``dt`` (= ``dt_cfd``):
    ``F_i = gamma_i (sum_c w_ic u'_c - v_i)``. The same weights spread the reaction, so
    ``sum_i F_i dt = -rho_f h^3 sum_c (j'_c - j_c)``: particles plus gas conserve momentum to
    round-off.
+2b. **Thermal drag** (optional, ``thermal_drag="wylie"``; off in the paper's CFD-DEM). The
+   mean drag law is the drag of a fixed array in a uniform flow; the viscous damping of a
+   particle moving relative to its neighbours is larger, ``R_diss = R0 + K Re_T`` (Wylie,
+   Koch & Ladd 2003, the GTSH model's thermal drag), and a coarse grid does not resolve it.
+   With the neighbours' solids velocity ``V_i = sum_c w_ic (phi v_s)_c^(-i) /
+   sum_c w_ic phi_c^(-i)`` (particle ``i``'s own share taken out of every cell), the
+   particle gets the extra force ``f_i = 3 pi mu_f max(0, R_diss(phi_i, Re_i) - eps_i F_i)
+   (V_i - v_i)``, so that its velocity relative to its neighbours is damped by ``R_diss``
+   in all (mean drag plus this), while a uniform motion (``v_i = V_i``) feels the mean drag
+   law alone. ``Re_i = rho_f |V_i - v_i|/(mu_f c3)`` with ``c3 = <c^3>/(<c^2> sqrt(T)) =
+   8 sqrt(2/pi)/3`` of a Maxwellian, so that the dissipation of a Maxwellian is ``R0 + K
+   Re_T`` at its own ``Re_T``. The reaction ``-sum_i w_ic f_i`` goes to the gas with the
+   same weights (explicit), so momentum stays conserved to round-off.
 3. **Advection** ``-div(j j/eps)`` (explicit, central, flux form: conservative) when enabled.
 4. **Viscous stress** ``mu_f lap(eps u)`` (an approximation of ``div(eps tau)`` that neglects
    the gradients of ``eps``), implicit and spectral: ``j^ <- j^/(1 + nu dt k^2)``.
@@ -59,6 +72,29 @@ def _beetstra(phi: float, re: float) -> float:
 
 
 _LN10 = math.log(10.0)
+
+#: ``<c^3>/(<c^2> sqrt(T))`` of a Maxwellian speed distribution, ``8 sqrt(2/pi)/3``: a particle
+#: speed ``c`` counts as the thermal Reynolds number ``Re_T = rho_f c/(mu_f MAXWELL_SPEED_RATIO)``
+#: so that the dissipation ``sum_i K Re_i c_i^2`` of a Maxwellian is ``K Re_T sum_i c_i^2``.
+MAXWELL_SPEED_RATIO = 8.0 * math.sqrt(2.0 / math.pi) / 3.0
+
+#: Thermal-drag closures of :class:`PeriodicGas` (``cfd_dem.thermal_drag``).
+THERMAL_DRAG = ("none", "wylie")
+
+
+@numba.njit(cache=True, inline="always")
+def _r_diss(phi: float, re_t: float, k_mfix_exa: bool, ln_eps_m: float) -> float:
+    """``R_diss = R0(phi) + K(phi) Re_T`` as :func:`hcsflow.theory.r_diss` (Wylie et al. 2003)."""
+    one = 1.0 - phi
+    chi = (1.0 - 0.5 * phi) / (one * one * one)
+    r0 = (1.0 + 3.0 * math.sqrt(0.5 * phi) + (135.0 / 64.0) * phi * math.log(phi)
+          + 11.26 * phi * (1.0 - 5.1 * phi + 16.57 * phi * phi - 21.77 * phi * phi * phi)
+          - phi * chi * ln_eps_m)
+    if k_mfix_exa:
+        k = (0.096 + 0.142 * phi**0.212) / one**4.454
+    else:
+        k = math.sqrt(0.3 * phi) / one**3.6
+    return r0 + k * re_t
 
 
 @numba.njit(cache=True)
@@ -130,8 +166,8 @@ def _deposit(idx, w, v, n_cells, cell_volume, phi_c, flux_c):
 
 
 @numba.njit(cache=True, inline="always")
-def _gas_velocity_at(idx, w, u_c, p):
-    """Gas velocity at particle ``p``: its cells' ``u_c`` with the trilinear weights ``w``."""
+def _interpolate(idx, w, u_c, p):
+    """A (3, n_cells) field at particle ``p``: its cells' values with the trilinear weights."""
     ux = 0.0
     uy = 0.0
     uz = 0.0
@@ -153,7 +189,7 @@ def _drag_coefficients(idx, w, v, phi_c, u_c, mu_f, rho_f, phi_max, gamma, b_c, 
         phi = 0.0
         for k in range(8):
             phi += w[p, k] * phi_c[idx[p, k]]
-        ux, uy, uz = _gas_velocity_at(idx, w, u_c, p)
+        ux, uy, uz = _interpolate(idx, w, u_c, p)
         phi = min(max(phi, 1e-12), phi_max)
         eps = 1.0 - phi
         vx, vy, vz = v[p, 0], v[p, 1], v[p, 2]
@@ -173,11 +209,55 @@ def _drag_coefficients(idx, w, v, phi_c, u_c, mu_f, rho_f, phi_max, gamma, b_c, 
 @numba.njit(cache=True)
 def _particle_force(idx, w, v, u_c, gamma, force):
     for p in range(idx.shape[0]):
-        ux, uy, uz = _gas_velocity_at(idx, w, u_c, p)
+        ux, uy, uz = _interpolate(idx, w, u_c, p)
         g = gamma[p]
         force[p, 0] = g * (ux - v[p, 0])
         force[p, 1] = g * (uy - v[p, 1])
         force[p, 2] = g * (uz - v[p, 2])
+
+
+@numba.njit(cache=True, fastmath=True)
+def _thermal_drag(idx, w, v, phi_c, flux_c, cell_volume, mu_f, rho_f, phi_max, gamma,
+                  k_mfix_exa, ln_eps_m, f_th, x_c):
+    """Thermal drag on each particle's velocity relative to its neighbours' (module doc, 2b).
+
+    Writes ``f_i = 3 pi mu_f max(0, R_diss(phi_i, Re_i) - eps_i F_i) (V_i - v_i)`` into
+    ``f_th`` and its cell spread ``sum_i w_ic f_i`` into ``x_c``.
+    """
+    f_th[:] = 0.0
+    x_c[:] = 0.0
+    a = PARTICLE_VOLUME / cell_volume
+    stokes = 3.0 * math.pi * mu_f
+    for p in range(idx.shape[0]):
+        vx, vy, vz = v[p, 0], v[p, 1], v[p, 2]
+        phi = 0.0
+        own = 0.0  # this particle's own share of its cells, sum_c w_ic (w_ic pi/6 / h^3)
+        for k in range(8):
+            wk = w[p, k]
+            phi += wk * phi_c[idx[p, k]]
+            own += wk * wk * a
+        qx, qy, qz = _interpolate(idx, w, flux_c, p)
+        den = phi - own
+        if den <= 1e-9 * a:  # no neighbours within the kernel: no thermal drag
+            continue
+        nx, ny, nz = qx - own * vx, qy - own * vy, qz - own * vz
+        phi = min(max(phi, 1e-12), phi_max)
+        dx, dy, dz = nx / den - vx, ny / den - vy, nz / den - vz
+        speed = math.sqrt(dx * dx + dy * dy + dz * dz)
+        re_t = rho_f * speed / (mu_f * MAXWELL_SPEED_RATIO)
+        extra = stokes * _r_diss(phi, re_t, k_mfix_exa, ln_eps_m) - gamma[p]
+        if extra <= 0.0:
+            continue
+        fx, fy, fz = extra * dx, extra * dy, extra * dz
+        f_th[p, 0] = fx
+        f_th[p, 1] = fy
+        f_th[p, 2] = fz
+        for k in range(8):
+            c = idx[p, k]
+            wk = w[p, k]
+            x_c[0, c] += wk * fx
+            x_c[1, c] += wk * fy
+            x_c[2, c] += wk * fz
 
 
 class PeriodicGas:
@@ -185,12 +265,26 @@ class PeriodicGas:
 
     ``rho_f`` and ``mu_f`` are in the case's units (``1/rho*`` and ``1/(rho* Re_T0)``); ``dt``
     is the coupling step. ``phi_max`` caps the local solids fraction fed to the drag law.
+    ``thermal_drag`` is ``"none"`` (the paper's CFD-DEM: mean drag only) or ``"wylie"`` (step
+    2b of the module doc, with ``K(phi)`` of ``k_form`` and the lubrication cut-off ``eps_m``).
     """
 
     def __init__(self, box_length: float, n_cells: int, rho_f: float, mu_f: float, dt: float,
-                 advection: bool = True, phi_max: float = 0.64) -> None:
+                 advection: bool = True, phi_max: float = 0.64, thermal_drag: str = "none",
+                 k_form: str = "mfix_exa", eps_m: float = theory.DEFAULT_EPS_M) -> None:
         if n_cells < 2:
             raise ValueError(f"n_cells = {n_cells} is out of range: must be >= 2")
+        if thermal_drag not in THERMAL_DRAG:
+            raise ValueError(f"thermal_drag = {thermal_drag!r} is not allowed: must be one of "
+                             f"{THERMAL_DRAG}")
+        if k_form not in theory.K_FORMS:
+            raise ValueError(f"k_form = {k_form!r} is not allowed: must be one of "
+                             f"{theory.K_FORMS}")
+        if not 0.0 < eps_m < 1.0:
+            raise ValueError(f"eps_m = {eps_m!r} is out of range: must be in (0, 1)")
+        self.thermal_drag = thermal_drag
+        self.k_form = k_form
+        self.eps_m = float(eps_m)
         self.box_length = float(box_length)
         self.n = int(n_cells)
         self.h = self.box_length / self.n
@@ -217,6 +311,8 @@ class PeriodicGas:
         self._gamma = np.empty(0)
         self._b_c = np.empty(n**3)
         self._s_c = np.empty((3, n**3))
+        self._x_c = np.zeros((3, n**3))
+        self._f_th = np.empty((0, 3))
 
     # ------------------------------------------------------------------ state
     @property
@@ -254,6 +350,7 @@ class PeriodicGas:
             self._idx = np.empty((npart, 8), np.int64)
             self._w = np.empty((npart, 8))
             self._gamma = np.empty(npart)
+            self._f_th = np.zeros((npart, 3))
         idx, w, gamma = self._idx, self._w, self._gamma
         xw = np.ascontiguousarray(x)
         vw = np.ascontiguousarray(v)
@@ -276,13 +373,24 @@ class PeriodicGas:
         s_c = self._s_c
         _drag_coefficients(idx, w, vw, phi_flat, u_old, self.mu_f, self.rho_f, self.phi_max,
                            gamma, b_c, s_c)
+        source = s_c
+        if self.thermal_drag == "wylie":
+            _thermal_drag(idx, w, vw, phi_flat, flux_flat, self.cell_volume, self.mu_f,
+                          self.rho_f, self.phi_max, gamma, self.k_form == "mfix_exa",
+                          math.log(self.eps_m), self._f_th, self._x_c)
+            if allreduce is not None:
+                allreduce(self._x_c)
         if allreduce is not None:
             allreduce(b_c)
             allreduce(s_c)
+        if self.thermal_drag == "wylie":
+            source = s_c - self._x_c
         mass_c = self.rho_f * self.cell_volume
-        j_new = (j_flat + self.dt * s_c / mass_c) / (1.0 + self.dt * b_c / (mass_c * eps))
+        j_new = (j_flat + self.dt * source / mass_c) / (1.0 + self.dt * b_c / (mass_c * eps))
         u_new = j_new / eps
         _particle_force(idx, w, vw, u_new, gamma, force)
+        if self.thermal_drag == "wylie":
+            force += self._f_th
         j_flat[...] = j_new
         self._transport()
 

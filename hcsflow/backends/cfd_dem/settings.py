@@ -24,6 +24,9 @@ class CFDDEMSettings:
     gas_advection: bool = True
     phi_max: float = 0.64
     coll_fraction: float = 10.0
+    thermal_drag: str = "none"
+    k_form: str = "mfix_exa"
+    eps_m: float = 0.01
 
 
 @dataclass(frozen=True)

@@ -150,7 +150,9 @@ class Simulation:
         if not case.granular:
             rho_f, mu_f = gas_properties(case.re_t0, case.rho_star)
             self.gas = PeriodicGas(case.box_length, n_cells, rho_f, mu_f, self.dt,
-                                   advection=st.gas_advection, phi_max=st.phi_max)
+                                   advection=st.gas_advection, phi_max=st.phi_max,
+                                   thermal_drag=st.thermal_drag, k_form=st.k_form,
+                                   eps_m=st.eps_m)
         self.series: dict[str, list] = {"t_star": [], "T_ratio": [], "spectra": []}
         self.drift: list[tuple[float, float, float]] = []
         self.momentum_errors: list[float] = []
@@ -358,7 +360,9 @@ class Simulation:
             "gas_cell_size": 0.0 if self.gas is None else self.gas.h,
             "gas_model": "volume-averaged, trilinear kernel, implicit Beetstra drag, spectral "
                          "viscous step and mixture-flux projection (hcsflow.backends.cfd_dem.gas)",
-            "drag_law": "Beetstra, van der Hoef & Kuipers (2007)",
+            "drag_law": "Beetstra, van der Hoef & Kuipers (2007)" + (
+                "; thermal drag R_diss of Wylie, Koch & Ladd (2003) on the velocity relative "
+                "to the neighbours" if st.thermal_drag == "wylie" else ""),
             "contact_model": "LIGGGHTS hooke/stiffness, frictionless",
             "drift_removals": len(self.drift),
             "drift_removed_particles_max": max((d[1] for d in self.drift), default=0.0),
