@@ -24,7 +24,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
-from hcsflow.config import ConfigError, check_case_arguments, check_setting
+from hcsflow.config import ConfigError, check_case_arguments, check_setting, load_schema
 
 # numerical settings offered on the command line, with the defaults of CFDDEMSettings
 _CLI_SETTINGS = ("dem_substeps", "cell_size", "skin", "drift_interval", "output_interval",
@@ -144,8 +144,11 @@ def _add_run_parser(run) -> None:
     p.add_argument("--keep-work", action="store_true")
     p.add_argument("--np", type=int, default=1, dest="n_procs",
                    help="MPI ranks for LIGGGHTS (mpirun); the gas is reduced over ranks")
+    section = load_schema()["properties"]["cfd_dem"]["properties"]
     for key, default in DEFAULTS.items():
-        p.add_argument("--" + key.replace("_", "-"), type=type(default), default=default)
+        text = " ".join(section[key].get("description", "").split())
+        p.add_argument("--" + key.replace("_", "-"), type=type(default), default=default,
+                       help=text.replace("%", "%%") + " (default: %(default)s)")
     p.add_argument("--no-gas-advection", action="store_true")
     p.set_defaults(func=_run_cli)
 
