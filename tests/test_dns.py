@@ -291,6 +291,20 @@ def test_refill_and_covering_follow_the_sphere():
     assert f[:, fluid].sum(0).min() > 0.9
 
 
+def test_populations_are_defined_in_solid_nodes_too():
+    """After an odd number of steps (the two population buffers swapped) the slots of a sphere's
+    inner nodes, which no link writes, still hold the initial equilibrium: populations() and
+    checkpoints never carry uninitialised memory (it made a CPU/GPU comparison flaky)."""
+    from hcsflow.backends.dns.lattice import WEIGHTS
+
+    sim = Simulation((12, 12, 12), [[6.0, 6.0, 6.0]], [[0.01, 0.0, 0.0]], radius=3.5, nu=0.1,
+                     mass=500.0, inertia=0.4 * 500.0 * 3.5**2)
+    sim.run(1)
+    f = sim.populations()
+    assert np.isfinite(f).all()
+    np.testing.assert_array_equal(f[:, 6, 6, 6], WEIGHTS.astype(f.dtype))
+
+
 CUDA_SCRIPT = textwrap.dedent("""
     import json
     import numpy as np

@@ -302,8 +302,10 @@ class Simulation:
         self.solid_host = (self.owner >= 0).astype(np.uint8)
         f0 = np.empty((19, *self.shape), dtype=self.dtype)
         self.f = self.ops.to_device(f0)
-        self.f_tmp = self.ops.empty_like(self.f)
         self.ops.fill_equilibrium(self.f, 1.0, (0.0, 0.0, 0.0))
+        # a copy, not empty memory: the slots of solid nodes that no link writes are then
+        # defined (and equal on every device), so populations() and checkpoints are too
+        self.f_tmp = self.ops.to_device(self.ops.to_host(self.f))
         self.solid = (self.solid_host if self.ops.name == "cpu"
                       else self.ops.to_device(self.solid_host))
         self.step_count = 0
@@ -446,6 +448,6 @@ class Simulation:
         particles.mark_owner(self.owner, self.positions, self.radius)
         self.solid_host[...] = (self.owner >= 0).astype(np.uint8)
         self.f = self.ops.to_device(f)
-        self.f_tmp = self.ops.empty_like(self.f)
+        self.f_tmp = self.ops.to_device(f)
         self.solid = (self.solid_host if self.ops.name == "cpu"
                       else self.ops.to_device(self.solid_host))
