@@ -185,6 +185,13 @@ def _check_settings(study: dict[str, Any], cfg: dict[str, Any], root: dict[str, 
     msgs = [_message(e, cfg, root, prefix) for e in validator.iter_errors(study["settings"])]
     if msgs:
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(msgs))
+    if study["method"] == "cfd_dem":
+        from hcsflow.backends.cfd_dem.settings import check_drag_step
+
+        settings = {**cfg["cfd_dem"], **study["settings"]}
+        for case in iter_cases(study):
+            check_drag_step(case.phi, case.restitution, case.re_t0, case.rho_star, settings,
+                            f"config key 'studies[{idx}]' ({study['name']}): ")
 
 
 def load_config(path: str | os.PathLike[str]) -> dict[str, Any]:

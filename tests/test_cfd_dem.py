@@ -306,6 +306,9 @@ def test_bad_arguments_are_refused(tmp_path):
     _, proc = _run(tmp_path, "bad", "--phi", 0.2, "--restitution", 0.9, "--box-length", 6,
                    "--t-end", 1, "--thermal-drag", "koch", check=False)
     assert proc.returncode == 2 and "--thermal-drag = 'koch' is not allowed" in proc.stderr
+    _, proc = _run(tmp_path, "bad", "--phi", 0.2, "--restitution", 0.9, "--box-length", 6,
+                   "--t-end", 1, "--rho-star", 10, "--re-t0", 0.1, check=False)
+    assert proc.returncode == 2 and "drag relaxation time, above 0.2" in proc.stderr
 
 
 def test_snapshots_and_vtk(tmp_path):

@@ -36,6 +36,10 @@ BAD = [
                  id="method-setting"),
     pytest.param(_study(settings={"resolution": 8}), ["settings", "resolution"],
                  id="setting-of-other-method"),
+    # a CFD-DEM particle whose drag relaxes it within a few coupling steps (explicit drag)
+    pytest.param(_study(rho_star=10, re_t0=[5, 0.1]),
+                 ["studies[0]", "re_t0 = 0.1", "rho_star = 10", "1.27", "above 0.2"],
+                 id="cfd-dem-drag-step"),
 ]
 
 
@@ -56,6 +60,15 @@ def test_defaults_are_filled_and_scalars_become_lists():
     assert cfg["theory"]["k_form"] == "mfix_exa"
     assert cfg["cfd_dem"]["dem_substeps"] == 20
     assert [c.box_length for c in iter_cases(study)] == [4.0, 6.0]
+
+
+def test_cfd_dem_drag_step_takes_the_thermal_drag_into_account():
+    """rho* 1, Re_T0 5 at phi 0.3: the mean drag alone is within the limit (0.18 of the
+    relaxation time), with R_diss = 2.3 (1-phi) F it is not (0.398)."""
+    prepare_config(_study(phi=[0.3], rho_star=1, re_t0=[5]))
+    with pytest.raises(ConfigError, match="0.398 of a particle.s drag relaxation time"):
+        prepare_config(_study(phi=[0.3], rho_star=1, re_t0=[5],
+                              settings={"thermal_drag": "wylie"}))
 
 
 def test_duplicate_study_names_are_refused():

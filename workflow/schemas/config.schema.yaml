@@ -213,7 +213,9 @@ properties:
         maximum: 1000
         default: 20
       cell_size:
-        description: Gas-grid cell size in particle diameters; must divide L*.
+        description: >
+          Gas-grid cell size in particle diameters: the grid has round(L*/cell_size) cells per
+          side (at least 2), of side L*/n.
         type: number
         exclusiveMinimum: 0
         default: 2.0

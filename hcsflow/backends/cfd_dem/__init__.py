@@ -23,7 +23,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
-from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
+from hcsflow.backends.cfd_dem.settings import CFDDEMSettings, check_drag_step
 from hcsflow.config import ConfigError, check_case_arguments, check_setting, load_schema
 
 # numerical settings offered on the command line, with the defaults of CFDDEMSettings
@@ -170,6 +170,8 @@ def _run_cli(args: argparse.Namespace) -> int:
                       seed=args.seed, replicate=args.replicate, granular=args.granular)
     settings = CFDDEMSettings(**{k: getattr(args, k) for k in DEFAULTS},
                               gas_advection=not args.no_gas_advection)
+    if not case.granular:
+        check_drag_step(case.phi, case.restitution, case.re_t0, case.rho_star, settings)
     work = args.work_dir or args.out.with_name(args.out.name + ".work")
     spec = RunSpec(case=case, settings=settings, out=str(args.out), work_dir=str(work),
                    initial=None if args.initial is None else str(args.initial),
