@@ -186,12 +186,34 @@ def _check_settings(study: dict[str, Any], cfg: dict[str, Any], root: dict[str, 
     if msgs:
         raise ConfigError("invalid configuration:\n  " + "\n  ".join(msgs))
     if study["method"] == "cfd_dem":
-        from hcsflow.backends.cfd_dem.settings import check_drag_step
-
         settings = {**cfg["cfd_dem"], **study["settings"]}
         for case in iter_cases(study):
             check_drag_step(case.phi, case.restitution, case.re_t0, case.rho_star, settings,
                             f"config key 'studies[{idx}]' ({study['name']}): ")
+
+
+#: Largest CFD-DEM coupling step allowed, as a fraction of a particle's drag relaxation time.
+MAX_DRAG_STEP = 0.2
+
+
+def check_drag_step(phi: float, restitution: float, re_t0: float, rho_star: float,
+                    settings: dict[str, Any], where: str = "") -> None:
+    """ConfigError unless the CFD-DEM coupling step is at most :data:`MAX_DRAG_STEP` of a
+    particle's drag relaxation time (:func:`hcsflow.theory.drag_step_ratio`; the margin of 5
+    is for denser spots, whose drag is larger). ``settings``: the ``cfd_dem`` section."""
+    from hcsflow import theory
+
+    ratio = theory.drag_step_ratio(
+        phi, restitution, re_t0, rho_star, coll_fraction=settings["coll_fraction"],
+        thermal_drag=settings["thermal_drag"] == "wylie", k_form=settings["k_form"],
+        eps_m=settings["eps_m"])
+    if ratio > MAX_DRAG_STEP:
+        raise ConfigError(
+            f"{where}CFD-DEM at phi = {phi:g}, rho_star = {rho_star:g}, re_t0 = {re_t0:g}: the "
+            f"coupling step is {ratio:.3g} of a particle's drag relaxation time, above "
+            f"{MAX_DRAG_STEP:g}; the drag is explicit on the particles and would be inaccurate "
+            f"or unstable. Raise rho_star or re_t0, or shorten the step (raise cfd_dem."
+            f"coll_fraction, in [2, 1000])")
 
 
 def load_config(path: str | os.PathLike[str]) -> dict[str, Any]:

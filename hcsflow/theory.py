@@ -353,6 +353,32 @@ def dem_parameters(
     )
 
 
+def drag_step_ratio(
+    phi: float,
+    restitution: float,
+    re_t0: float,
+    rho_star: float = 1000.0,
+    coll_fraction: float = 10.0,
+    thermal_drag: bool = False,
+    k_form: KForm = "mfix_exa",
+    eps_m: float = DEFAULT_EPS_M,
+) -> float:
+    """``dt_cfd/tau_p``: the CFD-DEM coupling step over a particle's drag relaxation time.
+
+    ``tau_p = m/gamma``, ``m = pi/6``, ``gamma = 3 pi mu_f R`` at the mean solids fraction,
+    ``mu_f = 1/(rho* Re_T0)`` (units ``d = rho_s = T0 = 1``), ``R = (1-phi) F(phi, 0)``
+    (Beetstra), or ``max(R, R_diss(phi, Re_T0))`` with the thermal drag; ``dt_cfd`` of
+    :func:`dem_parameters`. A drag held for a whole step must keep this well below 1.
+    """
+    dem = dem_parameters(phi, restitution, coll_fraction=coll_fraction)
+    r = (1.0 - phi) * float(beetstra_drag(phi, 0.0))
+    if thermal_drag:
+        r = max(r, float(r_diss(phi, re_t0, k_form=k_form, eps_m=eps_m)))
+    gamma = 3.0 * math.pi * r / (float(_check_positive("rho_star", rho_star))
+                                 * float(_check_positive("re_t0", re_t0)))
+    return dem.dt_cfd * gamma / dem.mass
+
+
 # --------------------------------------------------------------------------------------------
 # Solver units
 # --------------------------------------------------------------------------------------------

@@ -187,3 +187,13 @@ def test_dem_stiffness_maps_between_unit_systems():
 def test_bad_arguments_are_named(func, kwargs, match):
     with pytest.raises(ValueError, match=match):
         func(**kwargs)
+
+
+@pytest.mark.parametrize("thermal_drag", [False, True])
+def test_drag_step_ratio(thermal_drag):
+    """dt_cfd/tau_p = 18 dt_coll R/(rho* Re_T0) (m = pi/6, gamma = 3 pi mu_f R); phi 0.2,
+    Re_T0 5: R = (1-phi) F(phi, 0) = 3.3555, or R_diss(0.2, 5) = 6.6046 with the thermal drag."""
+    r = 6.6046 if thermal_drag else 3.3555
+    dt_coll = theory.dem_parameters(0.2, 0.9).dt_coll
+    assert theory.drag_step_ratio(0.2, 0.9, 5.0, 1000.0, thermal_drag=thermal_drag) == (
+        pytest.approx(18.0 * dt_coll * r / 5000.0, rel=1e-4))

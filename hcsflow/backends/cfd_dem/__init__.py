@@ -20,11 +20,17 @@ import re
 import shutil
 import subprocess
 import sys
-from dataclasses import fields
+from dataclasses import asdict, fields
 from pathlib import Path
 
-from hcsflow.backends.cfd_dem.settings import CFDDEMSettings, check_drag_step
-from hcsflow.config import ConfigError, check_case_arguments, check_setting, load_schema
+from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
+from hcsflow.config import (
+    ConfigError,
+    check_case_arguments,
+    check_drag_step,
+    check_setting,
+    load_schema,
+)
 
 # numerical settings offered on the command line, with the defaults of CFDDEMSettings
 _CLI_SETTINGS = ("dem_substeps", "cell_size", "skin", "drift_interval", "output_interval",
@@ -171,7 +177,7 @@ def _run_cli(args: argparse.Namespace) -> int:
     settings = CFDDEMSettings(**{k: getattr(args, k) for k in DEFAULTS},
                               gas_advection=not args.no_gas_advection)
     if not case.granular:
-        check_drag_step(case.phi, case.restitution, case.re_t0, case.rho_star, settings)
+        check_drag_step(case.phi, case.restitution, case.re_t0, case.rho_star, asdict(settings))
     work = args.work_dir or args.out.with_name(args.out.name + ".work")
     spec = RunSpec(case=case, settings=settings, out=str(args.out), work_dir=str(work),
                    initial=None if args.initial is None else str(args.initial),
