@@ -86,14 +86,16 @@ THERMAL_DRAG = ("none", "wylie")
 def _r_diss(phi: float, re_t: float, k_mfix_exa: bool, ln_eps_m: float) -> float:
     """``R_diss = R0(phi) + K(phi) Re_T`` as :func:`hcsflow.theory.r_diss` (Wylie et al. 2003)."""
     one = 1.0 - phi
+    ln_phi = math.log(phi)
+    ln_one = math.log(one)
     chi = (1.0 - 0.5 * phi) / (one * one * one)
-    r0 = (1.0 + 3.0 * math.sqrt(0.5 * phi) + (135.0 / 64.0) * phi * math.log(phi)
+    r0 = (1.0 + 3.0 * math.sqrt(0.5 * phi) + (135.0 / 64.0) * phi * ln_phi
           + 11.26 * phi * (1.0 - 5.1 * phi + 16.57 * phi * phi - 21.77 * phi * phi * phi)
           - phi * chi * ln_eps_m)
-    if k_mfix_exa:
-        k = (0.096 + 0.142 * phi**0.212) / one**4.454
+    if k_mfix_exa:  # (0.096 + 0.142 phi^0.212)/(1-phi)^4.454, the powers from the two logs
+        k = (0.096 + 0.142 * math.exp(0.212 * ln_phi)) * math.exp(-4.454 * ln_one)
     else:
-        k = math.sqrt(0.3 * phi) / one**3.6
+        k = math.sqrt(0.3 * phi) * math.exp(-3.6 * ln_one)
     return r0 + k * re_t
 
 
