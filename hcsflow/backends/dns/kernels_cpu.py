@@ -30,12 +30,36 @@ W0 = 1.0 / 3.0
 W1 = 1.0 / 18.0
 W2 = 1.0 / 36.0
 
+
+@numba.njit(inline="always", cache=True)
+def trt_pair(fa, fb, w, cu, cg, rho, usq, ug, lam_e, lam_o, se, so, forced):
+    """TRT collision of one pair of opposite directions ``(q, qbar)``: returns their new values.
+
+    ``fa``, ``fb`` the pulled populations, ``w`` the weight, ``cu = c_q.u``, ``cg = c_q.g``,
+    ``usq = 1 - 1.5 u^2``, ``ug = u.g``: ``f_q^+ = (f_q + f_qbar)/2`` relaxes at ``lam_e`` to
+    ``w rho (usq + 4.5 cu^2)``, ``f_q^- = (f_q - f_qbar)/2`` at ``lam_o`` to ``3 w rho cu``; with
+    ``forced``, Guo's source split into the same parts. A numba function, so that both the CPU
+    node update and its CUDA device compilation call it.
+    """
+    a = lam_e * (0.5 * (fa + fb) - w * rho * (usq + 4.5 * cu * cu))
+    b = lam_o * (0.5 * (fa - fb) - w * rho * 3.0 * cu)
+    na = fa - a - b
+    nb = fb - a + b
+    if forced:
+        sp = se * w * (9.0 * cu * cg - 3.0 * ug)
+        sm = so * w * 3.0 * cg
+        na = na + sp + sm
+        nb = nb + sp - sm
+    return na, nb
+
+
 def stream_collide_node(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
                         gx, gy, gz, se, so, forced):
     """Pull-stream and TRT-collide node ``(x, y, z)``; its neighbours' indices are given.
 
     The one definition of the node update: compiled for the CPU here (:data:`_node_cpu`) and
-    as a CUDA device function in :mod:`.kernels_cuda`. Reads ``f_q(x - c_q)`` from ``f_src``,
+    as a CUDA device function in :mod:`.kernels_cuda`; the nine direction pairs go through
+    :func:`trt_pair`. Reads ``f_q(x - c_q)`` from ``f_src``,
     writes the post-collision populations into ``f_dst``. With ``forced`` (a constant of each
     kernel, so the compiler drops the other branch), Guo's forcing split into TRT parts with
     body force density ``g`` and ``se = 1 - lambda_e/2``, ``so = 1 - lambda_o/2``.
@@ -80,121 +104,31 @@ def stream_collide_node(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, la
     if forced:
         n0 = n0 - se * W0 * 3.0 * ug
     f_dst[0, x, y, z] = n0
-    cu = ux
-    a = lam_e * (0.5 * (f1 + f2) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f1 - f2) - W1 * rho * 3.0 * cu)
-    na = f1 - a - b
-    nb = f2 - a + b
-    if forced:
-        cg = gx
-        sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W1 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f1, f2, W1, ux, gx, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[1, x, y, z] = na
     f_dst[2, x, y, z] = nb
-    cu = uy
-    a = lam_e * (0.5 * (f3 + f4) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f3 - f4) - W1 * rho * 3.0 * cu)
-    na = f3 - a - b
-    nb = f4 - a + b
-    if forced:
-        cg = gy
-        sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W1 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f3, f4, W1, uy, gy, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[3, x, y, z] = na
     f_dst[4, x, y, z] = nb
-    cu = uz
-    a = lam_e * (0.5 * (f5 + f6) - W1 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f5 - f6) - W1 * rho * 3.0 * cu)
-    na = f5 - a - b
-    nb = f6 - a + b
-    if forced:
-        cg = gz
-        sp = se * W1 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W1 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f5, f6, W1, uz, gz, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[5, x, y, z] = na
     f_dst[6, x, y, z] = nb
-    cu = ux + uy
-    a = lam_e * (0.5 * (f7 + f8) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f7 - f8) - W2 * rho * 3.0 * cu)
-    na = f7 - a - b
-    nb = f8 - a + b
-    if forced:
-        cg = gx + gy
-        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W2 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f7, f8, W2, ux + uy, gx + gy, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[7, x, y, z] = na
     f_dst[8, x, y, z] = nb
-    cu = ux - uy
-    a = lam_e * (0.5 * (f9 + f10) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f9 - f10) - W2 * rho * 3.0 * cu)
-    na = f9 - a - b
-    nb = f10 - a + b
-    if forced:
-        cg = gx - gy
-        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W2 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f9, f10, W2, ux - uy, gx - gy, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[9, x, y, z] = na
     f_dst[10, x, y, z] = nb
-    cu = ux + uz
-    a = lam_e * (0.5 * (f11 + f12) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f11 - f12) - W2 * rho * 3.0 * cu)
-    na = f11 - a - b
-    nb = f12 - a + b
-    if forced:
-        cg = gx + gz
-        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W2 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f11, f12, W2, ux + uz, gx + gz, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[11, x, y, z] = na
     f_dst[12, x, y, z] = nb
-    cu = ux - uz
-    a = lam_e * (0.5 * (f13 + f14) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f13 - f14) - W2 * rho * 3.0 * cu)
-    na = f13 - a - b
-    nb = f14 - a + b
-    if forced:
-        cg = gx - gz
-        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W2 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f13, f14, W2, ux - uz, gx - gz, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[13, x, y, z] = na
     f_dst[14, x, y, z] = nb
-    cu = uy + uz
-    a = lam_e * (0.5 * (f15 + f16) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f15 - f16) - W2 * rho * 3.0 * cu)
-    na = f15 - a - b
-    nb = f16 - a + b
-    if forced:
-        cg = gy + gz
-        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W2 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f15, f16, W2, uy + uz, gy + gz, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[15, x, y, z] = na
     f_dst[16, x, y, z] = nb
-    cu = uy - uz
-    a = lam_e * (0.5 * (f17 + f18) - W2 * rho * (usq + 4.5 * cu * cu))
-    b = lam_o * (0.5 * (f17 - f18) - W2 * rho * 3.0 * cu)
-    na = f17 - a - b
-    nb = f18 - a + b
-    if forced:
-        cg = gy - gz
-        sp = se * W2 * (9.0 * cu * cg - 3.0 * ug)
-        sm = so * W2 * 3.0 * cg
-        na = na + sp + sm
-        nb = nb + sp - sm
+    na, nb = trt_pair(f17, f18, W2, uy - uz, gy - gz, rho, usq, ug, lam_e, lam_o, se, so, forced)
     f_dst[17, x, y, z] = na
     f_dst[18, x, y, z] = nb
 
