@@ -252,14 +252,20 @@ def fluid_totals(f, solid, use_mask):
 
     ``f`` holds post-collision populations, whose moments equal those after streaming (the
     collision conserves mass and momentum at every node when no force acts).
+    Each x plane is summed into its own slot, then the planes in order, so the sums do not
+    depend on how the threads shared the planes. A prange scalar reduction here made the
+    drift removal, and so a resumed run, differ from an uninterrupted one in the last bits
+    now and then.
     """
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
-    mass = 0.0
-    jx = 0.0
-    jy = 0.0
-    jz = 0.0
-    count = 0
+    planes = np.zeros((nx, 4))
+    counts = np.zeros(nx, np.int64)
     for x in prange(nx):
+        mass = 0.0
+        jx = 0.0
+        jy = 0.0
+        jz = 0.0
+        count = 0
         for y in range(ny):
             for z in range(nz):
                 if use_mask and solid[x, y, z]:
@@ -271,7 +277,21 @@ def fluid_totals(f, solid, use_mask):
                     jx += v * VELOCITIES[q, 0]
                     jy += v * VELOCITIES[q, 1]
                     jz += v * VELOCITIES[q, 2]
-    return mass, jx, jy, jz, count
+        planes[x, 0] = mass
+        planes[x, 1] = jx
+        planes[x, 2] = jy
+        planes[x, 3] = jz
+        counts[x] = count
+    mass = 0.0
+    jx = 0.0
+    jy = 0.0
+    jz = 0.0
+    for x in range(nx):
+        mass += planes[x, 0]
+        jx += planes[x, 1]
+        jy += planes[x, 2]
+        jz += planes[x, 3]
+    return mass, jx, jy, jz, counts.sum()
 
 
 @numba.njit(parallel=True, cache=True)
