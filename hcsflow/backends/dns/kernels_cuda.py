@@ -1,6 +1,7 @@
 """Lattice kernels on an NVIDIA GPU (numba.cuda): the pull-stream TRT step of :mod:`.kernels_cpu`.
 
-Also the particle-coupling kernels of :mod:`.particles` (one thread per link or node).
+Also the particle-coupling kernels of :mod:`.particles` (one thread per link or node); refill
+and node momentum run the CPU's per-node functions, compiled as device functions.
 One thread per node, ``z`` fastest, so that neighbouring threads read neighbouring addresses of
 ``f[q, x, y, z]``. The node update is the CPU one (:func:`.kernels_cpu.stream_collide_node`,
 compiled as a device function: same storage convention, solid nodes skipped, Guo forcing split
@@ -19,6 +20,7 @@ from numba import cuda
 
 from hcsflow.backends.dns.kernels_cpu import stream_collide_node
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
+from hcsflow.backends.dns.particles import _node_momentum, _refill_node
 
 THREADS = 128
 """Threads per block of every kernel."""
@@ -37,6 +39,10 @@ def blocks(n: int) -> int:
 
 _node_cuda = cuda.jit(device=True, inline=True)(stream_collide_node)
 """The node update of :mod:`.kernels_cpu`, compiled as a device function."""
+_refill_node_cuda = cuda.jit(device=True)(_refill_node.py_func)
+"""The refill of one node of :mod:`.particles`, compiled as a device function."""
+_node_momentum_cuda = cuda.jit(device=True)(_node_momentum.py_func)
+"""The momentum of one node of :mod:`.particles`, compiled as a device function."""
 
 
 @cuda.jit
@@ -192,66 +198,19 @@ def relabel(solid, nodes_p, old, new):
 
 @cuda.jit
 def refill(f, solid, nodes_p, u_nodes, momentum):
-    """Refill with ``f^eq(rho_n, u_n)``, ``rho_n`` the mean of the fluid neighbours' densities."""
+    """Refill with ``f^eq(rho_n, u_n)``, ``rho_n`` the mean of the fluid neighbours' densities
+    (the CPU's per-node function, :func:`.particles.refill`, one thread per node)."""
     s = cuda.grid(1)
-    if s >= nodes_p.shape[0]:
-        return
-    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
-    a = nodes_p[s, 0]
-    b = nodes_p[s, 1]
-    c = nodes_p[s, 2]
-    rho_sum = 0.0
-    n_fluid = 0
-    for q in range(1, 19):
-        i = (a + _CX[q]) % nx
-        j = (b + _CY[q]) % ny
-        k = (c + _CZ[q]) % nz
-        if solid[i, j, k] != 0:
-            continue
-        n_fluid += 1
-        for r in range(19):
-            rho_sum += f[r, i, j, k]
-    rho = rho_sum / n_fluid if n_fluid > 0 else 1.0
-    ux = u_nodes[s, 0]
-    uy = u_nodes[s, 1]
-    uz = u_nodes[s, 2]
-    usq = ux * ux + uy * uy + uz * uz
-    for q in range(19):
-        cu = _CX[q] * ux + _CY[q] * uy + _CZ[q] * uz
-        f[q, a, b, c] = _W[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for q in range(19):
-        v = f[q, a, b, c]
-        mx += v * _CX[q]
-        my += v * _CY[q]
-        mz += v * _CZ[q]
-    momentum[s, 0] = mx
-    momentum[s, 1] = my
-    momentum[s, 2] = mz
+    if s < nodes_p.shape[0]:
+        _refill_node_cuda(f, solid, nodes_p, u_nodes, momentum, s)
 
 
 @cuda.jit
 def node_momentum(f, nodes_p, momentum):
-    """``momentum[s] = sum_q f_q c_q`` at the covered nodes."""
+    """``momentum[s] = sum_q f_q c_q`` at the covered nodes (the CPU's per-node function)."""
     s = cuda.grid(1)
-    if s >= nodes_p.shape[0]:
-        return
-    a = nodes_p[s, 0]
-    b = nodes_p[s, 1]
-    c = nodes_p[s, 2]
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for q in range(19):
-        v = f[q, a, b, c]
-        mx += v * _CX[q]
-        my += v * _CY[q]
-        mz += v * _CZ[q]
-    momentum[s, 0] = mx
-    momentum[s, 1] = my
-    momentum[s, 2] = mz
+    if s < nodes_p.shape[0]:
+        _node_momentum_cuda(f, nodes_p, momentum, s)
 
 
 class CudaOps:

@@ -614,7 +614,9 @@ def _refill_node(f, solid, nodes_p, u_nodes, momentum, s):
     for q in range(19):
         cu = VELOCITIES[q, 0] * ux + VELOCITIES[q, 1] * uy + VELOCITIES[q, 2] * uz
         f[q, a, b, c] = WEIGHTS[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
-    # the momentum actually stored (storage rounding included)
+    # the momentum actually stored (storage rounding included); written out rather than a
+    # call of _node_momentum, so that this function also runs as a CUDA device function in
+    # numba's simulator, where a CPU-compiled callee cannot take the device arrays
     mx = 0.0
     my = 0.0
     mz = 0.0
