@@ -20,7 +20,7 @@ from numba import cuda
 
 from hcsflow.backends.dns.kernels_cpu import stream_collide_node
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
-from hcsflow.backends.dns.particles import _node_momentum, _refill_node
+from hcsflow.backends.dns.particles import _bounce, _node_momentum, _refill_node
 
 THREADS = 128
 """Threads per block of every kernel."""
@@ -39,6 +39,8 @@ def blocks(n: int) -> int:
 
 _node_cuda = cuda.jit(device=True, inline=True)(stream_collide_node)
 """The node update of :mod:`.kernels_cpu`, compiled as a device function."""
+_bounce_cuda = cuda.jit(device=True)(_bounce.py_func)
+"""The bounce-back of one link of :mod:`.particles`, compiled as a device function."""
 _refill_node_cuda = cuda.jit(device=True)(_refill_node.py_func)
 """The refill of one node of :mod:`.particles`, compiled as a device function."""
 _node_momentum_cuda = cuda.jit(device=True)(_node_momentum.py_func)
@@ -149,30 +151,11 @@ def shift_velocity(f, solid, dux, duy, duz):
 
 @cuda.jit
 def apply_links(f, nodes, dirs, u_b, galilean, link_force):
-    """Link bounce-back and momentum exchange, one thread per link (see :mod:`.particles`)."""
+    """Link bounce-back and momentum exchange, one thread per link (the CPU's per-link
+    function, :func:`.particles.apply_links`)."""
     s = cuda.grid(1)
-    if s >= nodes.shape[0]:
-        return
-    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
-    q = dirs[s]
-    a = nodes[s, 0]
-    b = nodes[s, 1]
-    c = nodes[s, 2]
-    cx = _CX[q]
-    cy = _CY[q]
-    cz = _CZ[q]
-    fq = f[q, a, b, c]
-    cu = cx * u_b[s, 0] + cy * u_b[s, 1] + cz * u_b[s, 2]
-    i = (a + cx) % nx
-    j = (b + cy) % ny
-    k = (c + cz) % nz
-    f[_OPP[q], i, j, k] = fq - 6.0 * _W[q] * cu
-    fb = f[_OPP[q], i, j, k]
-    tot = fq + fb
-    dif = galilean * (fq - fb)
-    link_force[s, 0] = cx * tot - dif * u_b[s, 0]
-    link_force[s, 1] = cy * tot - dif * u_b[s, 1]
-    link_force[s, 2] = cz * tot - dif * u_b[s, 2]
+    if s < nodes.shape[0]:
+        _bounce_cuda(f, nodes, dirs, u_b, galilean, link_force, s)
 
 
 @cuda.jit
