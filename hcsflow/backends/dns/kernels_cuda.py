@@ -185,7 +185,8 @@ def refill(f, solid, nodes_p, u_nodes, momentum):
     (the CPU's per-node function, :func:`.particles.refill`, one thread per node)."""
     s = cuda.grid(1)
     if s < nodes_p.shape[0]:
-        _refill_node_cuda(f, solid, nodes_p, u_nodes, momentum, s)
+        _refill_node_cuda(f, solid, nodes_p, u_nodes, s)
+        _node_momentum_cuda(f, nodes_p, momentum, s)
 
 
 @cuda.jit

@@ -593,8 +593,9 @@ def surface_velocity(positions, velocities, omegas, nodes_p, shape):
 
 
 @numba.njit(cache=True)
-def _refill_node(f, solid, nodes_p, u_nodes, momentum, s):
-    """Refill node ``s`` of ``nodes_p`` and store its momentum (see :func:`refill`)."""
+def _refill_node(f, solid, nodes_p, u_nodes, s):
+    """Refill node ``s`` of ``nodes_p`` (see :func:`refill`; its momentum is then read back by
+    :func:`_node_momentum`, storage rounding included)."""
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     a, b, c = nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2]
     rho_sum = 0.0
@@ -614,20 +615,6 @@ def _refill_node(f, solid, nodes_p, u_nodes, momentum, s):
     for q in range(19):
         cu = VELOCITIES[q, 0] * ux + VELOCITIES[q, 1] * uy + VELOCITIES[q, 2] * uz
         f[q, a, b, c] = WEIGHTS[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
-    # the momentum actually stored (storage rounding included); written out rather than a
-    # call of _node_momentum, so that this function also runs as a CUDA device function in
-    # numba's simulator, where a CPU-compiled callee cannot take the device arrays
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for q in range(19):
-        v = np.float64(f[q, a, b, c])
-        mx += v * VELOCITIES[q, 0]
-        my += v * VELOCITIES[q, 1]
-        mz += v * VELOCITIES[q, 2]
-    momentum[s, 0] = mx
-    momentum[s, 1] = my
-    momentum[s, 2] = mz
 
 
 @numba.njit(parallel=True, cache=True)
@@ -648,10 +635,12 @@ def refill(f, solid, nodes_p, u_nodes, momentum):
     n = nodes_p.shape[0]
     if n < PARALLEL_MIN_REFILL:
         for s in range(n):
-            _refill_node(f, solid, nodes_p, u_nodes, momentum, s)
+            _refill_node(f, solid, nodes_p, u_nodes, s)
+            _node_momentum(f, nodes_p, momentum, s)
     else:  # each node is written only by its own iteration and read by none
         for s in prange(n):
-            _refill_node(f, solid, nodes_p, u_nodes, momentum, s)
+            _refill_node(f, solid, nodes_p, u_nodes, s)
+            _node_momentum(f, nodes_p, momentum, s)
     for s in range(nodes_p.shape[0]):
         a, b, c = nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2]
         if solid[a, b, c] == 2:
