@@ -20,7 +20,7 @@ from numba import cuda
 
 from hcsflow.backends.dns.kernels_cpu import stream_collide_node
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
-from hcsflow.backends.dns.particles import _bounce, _node_momentum, _refill_node
+from hcsflow.backends.dns.particles import _bounce, _node_momentum, _refill_node, _unflatten
 
 THREADS = 128
 """Threads per block of every kernel."""
@@ -47,6 +47,14 @@ _node_momentum_cuda = cuda.jit(device=True)(_node_momentum.py_func)
 """The momentum of one node of :mod:`.particles`, compiled as a device function."""
 
 
+@cuda.jit(device=True, inline=True)
+def _neighbours(x, y, z, nx, ny, nz):
+    """Periodic neighbour indices ``(x-1, x+1, y-1, y+1, z-1, z+1)`` of node ``(x, y, z)``."""
+    return (x - 1 if x > 0 else nx - 1, x + 1 if x + 1 < nx else 0,
+            y - 1 if y > 0 else ny - 1, y + 1 if y + 1 < ny else 0,
+            z - 1 if z > 0 else nz - 1, z + 1 if z + 1 < nz else 0)
+
+
 @cuda.jit
 def stream_collide(f_src, f_dst, lam_e, lam_o):
     """Pull-stream and TRT-collide every node, no force."""
@@ -54,15 +62,8 @@ def stream_collide(f_src, f_dst, lam_e, lam_o):
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
-    z = i % nz
-    y = (i // nz) % ny
-    x = i // (ny * nz)
-    xp = x + 1 if x + 1 < nx else 0
-    xm = x - 1 if x > 0 else nx - 1
-    yp = y + 1 if y + 1 < ny else 0
-    ym = y - 1 if y > 0 else ny - 1
-    zp = z + 1 if z + 1 < nz else 0
-    zm = z - 1 if z > 0 else nz - 1
+    x, y, z = _unflatten(i, ny, nz)
+    xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
     _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
                0.0, 0.0, 0.0, 0.0, 0.0, False)
 
@@ -74,17 +75,10 @@ def stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid):
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
-    z = i % nz
-    y = (i // nz) % ny
-    x = i // (ny * nz)
+    x, y, z = _unflatten(i, ny, nz)
     if solid[x, y, z]:
         return
-    xp = x + 1 if x + 1 < nx else 0
-    xm = x - 1 if x > 0 else nx - 1
-    yp = y + 1 if y + 1 < ny else 0
-    ym = y - 1 if y > 0 else ny - 1
-    zp = z + 1 if z + 1 < nz else 0
-    zm = z - 1 if z > 0 else nz - 1
+    xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
     _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
                0.0, 0.0, 0.0, 0.0, 0.0, False)
 
@@ -96,19 +90,12 @@ def stream_collide_forced(f_src, f_dst, lam_e, lam_o, gx, gy, gz, solid):
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
-    z = i % nz
-    y = (i // nz) % ny
-    x = i // (ny * nz)
+    x, y, z = _unflatten(i, ny, nz)
     if solid[x, y, z]:
         return
     se = 1.0 - 0.5 * lam_e
     so = 1.0 - 0.5 * lam_o
-    xp = x + 1 if x + 1 < nx else 0
-    xm = x - 1 if x > 0 else nx - 1
-    yp = y + 1 if y + 1 < ny else 0
-    ym = y - 1 if y > 0 else ny - 1
-    zp = z + 1 if z + 1 < nz else 0
-    zm = z - 1 if z > 0 else nz - 1
+    xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
     _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
                gx, gy, gz, se, so, True)
 
@@ -120,9 +107,7 @@ def fill_equilibrium(f, rho, ux, uy, uz):
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
-    z = i % nz
-    y = (i // nz) % ny
-    x = i // (ny * nz)
+    x, y, z = _unflatten(i, ny, nz)
     usq = ux * ux + uy * uy + uz * uz
     for q in range(19):
         cu = _CX[q] * ux + _CY[q] * uy + _CZ[q] * uz
@@ -136,9 +121,7 @@ def shift_velocity(f, solid, dux, duy, duz):
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
-    z = i % nz
-    y = (i // nz) % ny
-    x = i // (ny * nz)
+    x, y, z = _unflatten(i, ny, nz)
     if solid[x, y, z]:
         return
     rho = 0.0
