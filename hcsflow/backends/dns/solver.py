@@ -163,12 +163,23 @@ class CpuOps:
     name = "cpu"
 
     def to_device(self, arr: np.ndarray) -> np.ndarray:
+        """A copy of ``arr``; population arrays (19, nx, ny, nz) padded (:func:`.padded_like`)."""
+        if arr.ndim == 4 and arr.shape[0] == 19:
+            from hcsflow.backends.dns import kernels_cpu
+
+            out = kernels_cpu.padded_like(arr)
+            out[...] = arr
+            return out
         return np.ascontiguousarray(arr).copy()
 
     def to_host(self, arr: np.ndarray) -> np.ndarray:
-        return np.array(arr, copy=True)
+        return np.array(arr, copy=True, order="C")
 
     def empty_like(self, arr: np.ndarray) -> np.ndarray:
+        if arr.ndim == 4 and arr.shape[0] == 19:
+            from hcsflow.backends.dns import kernels_cpu
+
+            return kernels_cpu.padded_like(arr)
         return np.empty_like(arr)
 
     def fill_equilibrium(self, f: np.ndarray, rho: float, u: tuple[float, float, float]) -> None:
