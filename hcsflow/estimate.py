@@ -6,11 +6,14 @@ the small jobs around the runs (one shared initial state per (phi, L*, seed, rep
 criteria of each study, Table 1 and the figures) are counted at :data:`SMALL_JOB_SECONDS` each.
 Per method and in total: jobs, core-hours (and GPU-hours for DNS on ``cuda``), the largest
 memory of one job, the disk the results take, and the largest work space of one run while it
-runs (checkpoints, a solver's case).
+runs (checkpoints, a solver's case). A study whose method can run on more than one device (the
+DNS: ``cpu`` or ``cuda``) is also costed on the devices it is not configured for
+(``alternatives``), so that the choice can be made before anything runs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -22,6 +25,37 @@ from hcsflow.config import iter_cases, method_settings
 SMALL_JOB_SECONDS = 3.0
 #: Bytes of one shared initial state per sphere (two float64 vectors and the file's overhead).
 _STATE_BYTES_PER_SPHERE = 60.0
+#: The devices a method's ``device`` setting can name.
+DEVICES = ("cpu", "cuda")
+
+
+def _study_cost(backend: Any, study: Mapping[str, Any], settings: Any) -> dict[str, float]:
+    """Jobs, core-hours, GPU-hours and the longest run of the runs of one study."""
+    cost = {"jobs": 0, "core_hours": 0.0, "gpu_hours": 0.0, "longest_run_hours": 0.0}
+    for case in iter_cases(study):
+        run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
+                           case.t_end, case.rho_star, study["seed"])
+        est = backend.estimate(run_case, settings)
+        k = study["replicates"]
+        cost["jobs"] += k
+        cost["core_hours"] += k * est.core_seconds / 3600.0
+        cost["gpu_hours"] += k * est.gpu_seconds / 3600.0
+        cost["longest_run_hours"] = max(cost["longest_run_hours"], est.seconds / 3600.0)
+    return cost
+
+
+def _alternatives(backend: Any, study: Mapping[str, Any], settings: Any) -> list[dict]:
+    """The study's runs costed on each device it is not configured for (none without one)."""
+    device = getattr(settings, "device", None)
+    if device is None:
+        return []
+    out = []
+    for other in DEVICES:
+        if other != device:
+            cost = _study_cost(backend, study, dataclasses.replace(settings, device=other))
+            out.append({"study": study["name"], "method": study["method"], "device": other,
+                        **cost})
+    return out
 
 
 def estimate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
@@ -31,6 +65,7 @@ def estimate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
     methods: dict[str, dict[str, float]] = {}
     studies = []
+    alternatives = []
     states: dict[tuple, int] = {}
     for study in cfg["studies"]:
         backend = BACKENDS[study["method"]]
@@ -53,6 +88,7 @@ def estimate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
             for rep in range(k):
                 states[(case.phi, case.box_length, study["seed"], rep)] = n_particles(
                     case.phi, case.box_length)
+        alternatives.extend(_alternatives(backend, study, settings))
         row["jobs"] += 1  # the criteria of the study
         row["core_hours"] += SMALL_JOB_SECONDS / 3600.0
         studies.append(row)
@@ -76,6 +112,7 @@ def estimate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
     for key in ("peak_mem_mb", "work_mb"):
         total[key] = max(m[key] for m in everything)
     return {"methods": methods, "shared": shared, "studies": studies, "total": total,
+            "alternatives": alternatives,
             "core_hours": total["core_hours"], "gpu_hours": total["gpu_hours"],
             "note": "from the measured rates of BENCHMARKS.md (hcsflow.backends.*.backend), "
                     "no margin; initial states, criteria, Table 1 and figures at "
@@ -113,6 +150,11 @@ def format_estimate(est: Mapping[str, Any], cores: int = 2) -> str:
     longest = max((s["longest_run_hours"] for s in est["studies"]), default=0.0)
     lines.append(f"wall time on {cores} cores: at least {_hours(max(wall, longest))} "
                  f"(longest single run {_hours(longest)}); {est['note']}")
+    for alt in est.get("alternatives", ()):
+        gpu = f", {_hours(alt['gpu_hours'])} GPU time" if alt["gpu_hours"] else ""
+        lines.append(f"  {alt['study']} on {alt['device']} instead: {int(alt['jobs'])} runs, "
+                     f"{_hours(alt['core_hours'])} core time{gpu}, longest run "
+                     f"{_hours(alt['longest_run_hours'])}")
     return "\n".join(lines)
 
 

@@ -48,6 +48,22 @@ def test_dns_on_a_gpu_counts_gpu_hours():
     assert est["gpu_hours"] > 0.0 and est["methods"]["dns"]["gpu_hours"] == est["gpu_hours"]
 
 
+@pytest.mark.parametrize("device, other", [("cpu", "cuda"), ("cuda", "cpu")])
+def test_dns_is_also_costed_on_the_other_device(device, other):
+    """A DNS study shows what it would cost on the device it is not configured for: the same
+    numbers as configuring that device."""
+    est = estimate_config(_config(method="dns", box_length=[4, 6], settings={"device": device}))
+    swapped = estimate_config(_config(method="dns", box_length=[4, 6],
+                                      settings={"device": other}))
+    (alt,) = est["alternatives"]
+    assert alt["device"] == other and alt["jobs"] == 2 * 2
+    run_hours = swapped["studies"][0]["core_hours"] - SMALL_JOB_SECONDS / 3600
+    assert alt["core_hours"] == pytest.approx(run_hours)
+    assert alt["gpu_hours"] == pytest.approx(swapped["studies"][0]["gpu_hours"])
+    assert (alt["gpu_hours"] > 0) == (other == "cuda")
+    assert estimate_config(_config())["alternatives"] == []  # CFD-DEM has no device choice
+
+
 def test_command_line_prints_and_gives_json(repo, python, tmp_path):
     proc = subprocess.run([python, "-m", "hcsflow", "estimate", "config.yaml", "--json"],
                           cwd=repo, capture_output=True, text=True, timeout=120)
@@ -58,3 +74,4 @@ def test_command_line_prints_and_gives_json(repo, python, tmp_path):
                           cwd=repo, capture_output=True, text=True, timeout=120)
     assert text.returncode == 0, text.stderr
     assert "total" in text.stdout and "GPU" in text.stdout
+    assert "fig1_dns_phi01 on cpu instead" in text.stdout

@@ -20,11 +20,12 @@ from hcsflow.criteria.rules import RatioCriterion
 from hcsflow.snapshot import final_state_path
 
 #: Node updates per second of the full coupled step per CPU thread (measured on this
-#: project's 2-core machines: 6-7e6 per thread at 32^3-64^3 with spheres) and on a GPU (a
-#: guess until ``scripts/gpu_check.sh`` has measured one; the coupled CUDA step makes no
-#: host-device copies, so it should run near the fluid kernel's rate), and the start of a run
-#: (kernels from numba's cache).
-_NODE_UPDATES_PER_S = {"cpu": 6e6, "cuda": 2e8}
+#: project's 2-core machines with the vectorised fluid kernel, phi 0.2, 8 nodes per d, two
+#: threads: 1.2e7 per thread at 64^3 and 4.2e6 at 128^3, where the particle coupling costs ten
+#: fluid steps; BENCHMARKS.md) and on a GPU (a guess until ``scripts/gpu_check.sh`` has measured
+#: one; the coupled CUDA step makes no host-device copies, so it should run near the fluid
+#: kernel's rate), and the start of a run (kernels from numba's cache).
+_NODE_UPDATES_PER_S = {"cpu": 5e6, "cuda": 2e8}
 _START_SECONDS = 3.0
 
 
