@@ -251,6 +251,7 @@ def prepare_config(config: dict[str, Any], schema: dict[str, Any] | None = None)
         study.setdefault("seed", cfg["seed"])
         study.setdefault("rho_star", 1000.0)
         _check_seed(study["seed"], _key_name(["studies", idx, "seed"], cfg))
+        _check_unique_labels(study, cfg, idx)
         _check_initial_states(study, cfg, idx)
         _check_settings(study, cfg, root)
         study["criteria"] = _study_criteria(study, cfg, idx)
@@ -432,6 +433,28 @@ def load_config(path: str | os.PathLike[str]) -> dict[str, Any]:
     return prepare_config(raw)
 
 
+def exact_label(value: float) -> str:
+    """``value`` for a label or file name, without losing it: ``f"{value:g}"`` (``0.2``,
+    ``20``) where that reads back as the same float, else the shortest exact form (``repr``:
+    ``0.2000001``). Two values of a sweep never share a label, and a label names its value."""
+    short = f"{value:g}"
+    return short if float(short) == float(value) else repr(float(value))
+
+
+def _check_unique_labels(study: dict[str, Any], cfg: dict[str, Any], idx: int) -> None:
+    """ConfigError if two values of one swept key are the same number (``20`` and ``20.0``)."""
+    for key in ("phi", "restitution", "re_t0", "box_length"):
+        values = [float(v) for v in study[key]]
+        seen: dict[float, int] = {}
+        for j, v in enumerate(values):
+            if v in seen:
+                name = _key_name(["studies", idx, key, j], cfg)
+                raise ConfigError(f"config key {name!r} has value {study[key][j]!r}, the same "
+                                  f"number as {key}[{seen[v]}]: each value of a sweep must be "
+                                  "different")
+            seen[v] = j
+
+
 @dataclass(frozen=True)
 class Case:
     """One point of a study's sweep: a condition at one box size."""
@@ -448,12 +471,13 @@ class Case:
     @property
     def condition(self) -> str:
         """Label of the condition (all sizes share it), safe for file names."""
-        return f"phi{self.phi:g}_e{self.restitution:g}_re{self.re_t0:g}"
+        return (f"phi{exact_label(self.phi)}_e{exact_label(self.restitution)}"
+                f"_re{exact_label(self.re_t0)}")
 
     @property
     def label(self) -> str:
         """Label of the case, safe for file names."""
-        return f"{self.condition}_L{self.box_length:g}"
+        return f"{self.condition}_L{exact_label(self.box_length)}"
 
 
 def iter_cases(study: dict[str, Any]) -> Iterator[Case]:

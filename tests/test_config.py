@@ -163,3 +163,27 @@ def test_cli_config_check_refuses(repo, python, tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "phi[0]" in proc.stderr and "0.7" in proc.stderr
+
+
+def test_case_labels_keep_every_value_exactly():
+    """Labels are the short form where it is exact and the exact form otherwise: values that
+    agree to six figures get distinct cases, runs and initial states, and the case carries
+    the value itself, not the label's."""
+    from hcsflow.config import exact_label
+
+    cfg = prepare_config({"studies": [{"name": "s", "method": "cfd_dem",
+                                       "phi": [0.2, 0.2000001], "box_length": [8, 12.5],
+                                       "restitution": [0.9], "re_t0": [5]}]})
+    cases = list(iter_cases(cfg["studies"][0]))
+    labels = [c.label for c in cases]
+    assert labels == ["phi0.2_e0.9_re5_L8", "phi0.2_e0.9_re5_L12.5",
+                      "phi0.2000001_e0.9_re5_L8", "phi0.2000001_e0.9_re5_L12.5"]
+    assert cases[2].phi == 0.2000001
+    for value in (0.1, 1 / 3, 1e-7, 123456.7, 20.0):
+        assert float(exact_label(value)) == value
+
+
+def test_repeated_sweep_values_are_refused():
+    with pytest.raises(ConfigError, match=r"box_length.*same number"):
+        prepare_config({"studies": [{"name": "s", "method": "cfd_dem", "box_length": [8, 8.0],
+                                     "phi": [0.2], "restitution": [0.9], "re_t0": [5]}]})

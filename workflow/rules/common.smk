@@ -18,7 +18,6 @@ validate(config, str(SCHEMA_PATH), set_default=True)
 
 # The package's command line, with this interpreter, so no PATH or activation is needed.
 HCSFLOW = f"{shlex.quote(sys.executable)} -m hcsflow"
-ENV = "../../envs/hcsflow.yaml"
 
 
 def theory_args():
@@ -48,7 +47,7 @@ def theory_outputs():
 # prepared config (looked up by the wildcards), never parsed back out of a file name.
 # ----------------------------------------------------------------------------------------------
 from hcsflow.backends import BACKENDS
-from hcsflow.config import iter_cases, method_settings
+from hcsflow.config import exact_label, iter_cases, method_settings
 from hcsflow.run import run_spec
 from hcsflow.snapshot import final_state_path
 
@@ -71,7 +70,7 @@ def run_path(study, case, replicate):
 
 def state_label(phi, box_length, seed, replicate):
     """Name of the shared initial state of (phi, L*, study seed, replicate)."""
-    return f"phi{phi:g}_L{box_length:g}_seed{seed}_rep{replicate}"
+    return f"phi{exact_label(phi)}_L{exact_label(box_length)}_seed{seed}_rep{replicate}"
 
 
 #: state label -> (phi, box_length, seed, replicate), for every state some run reads
