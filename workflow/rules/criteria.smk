@@ -37,8 +37,6 @@ rule stability:
     resources:
         mem_mb=2000,
         runtime=10,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} criteria {input} {params.args} --sizes-csv {output.sizes}"
         " --summary-csv {output.summary} --replicates-csv {output.replicates}"

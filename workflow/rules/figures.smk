@@ -22,8 +22,6 @@ rule fig1_critical_size_phi:
     resources:
         mem_mb=1000,
         runtime=5,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} figure critical-size --summaries {input} --kind phi"
         " --re-t0 {params.fig[re_t0]} --restitution {params.fig[restitution]}"
@@ -49,8 +47,6 @@ rule linear_stability:
     resources:
         mem_mb=1000,
         runtime=5,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} figure stability --summaries {input}"
         " --re-t0 {params.fig[re_t0]} --restitution {params.fig[restitution]}"
@@ -79,8 +75,6 @@ rule fig2_critical_size_re:
     resources:
         mem_mb=1000,
         runtime=5,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} figure critical-size --summaries {input} --kind re"
         " --phi {params.fig[phi]} --restitution {params.fig[restitution]}"
@@ -108,8 +102,6 @@ rule fig3_onset_times:
     resources:
         mem_mb=1000,
         runtime=5,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} figure onset-times --sizes {input} --phi {params.fig[phi]}"
         " --restitution {params.fig[restitution]} --re-t0 {params.fig[re_t0]}"
@@ -135,8 +127,6 @@ rule diagnostics:
     resources:
         mem_mb=2000,
         runtime=10,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} figure diagnostics --runs {input} --out {output.png} {output.svg}"
         " --data {output.nc} > {log} 2>&1"
@@ -163,8 +153,6 @@ rule snapshot:
     resources:
         mem_mb=4000,
         runtime=10,
-    conda:
-        ENV
     shell:
         "mkdir -p {output.vtk} && {HCSFLOW} figure snapshot --state {input}"
         " --radius {params.radius} --out {output.png} --vtk {output.vtk}/{params.vtk_name}"

@@ -15,8 +15,6 @@ rule initial_state:
     resources:
         mem_mb=2000,
         runtime=30,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} initial --phi {params.state[0]} --box-length {params.state[1]}"
         " --seed {params.state[2]} --replicate {params.state[3]} --out {output} > {log} 2>&1"

@@ -25,8 +25,6 @@ rule run:
         mem_mb=lambda wildcards: estimate_for(wildcards).mem_mb,
         runtime=lambda wildcards: estimate_for(wildcards).runtime,
         gpu=lambda wildcards: estimate_for(wildcards).gpus,
-    conda:
-        ENV
     shell:
         "NUMBA_NUM_THREADS={threads} {HCSFLOW} run-case --spec {params.spec:q}"
         " --initial {input.initial} --out {output.run} --threads {threads} > {log} 2>&1"

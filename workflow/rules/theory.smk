@@ -16,8 +16,6 @@ rule table1:
     resources:
         mem_mb=500,
         runtime=5,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} table1 {params.args} --out {output.csv} --netcdf {output.nc} > {log} 2>&1"
 
@@ -39,8 +37,6 @@ rule hcst_figure:
     resources:
         mem_mb=1000,
         runtime=5,
-    conda:
-        ENV
     shell:
         "{HCSFLOW} figure hcst {params.args} --t-end {params.t_end}"
         " --out {output.png} {output.svg} --netcdf {output.nc} > {log} 2>&1"
