@@ -12,10 +12,15 @@ drag in it; the local ``f`` is therefore corrected by ``F_new - F_old`` before e
 stale-force pitfall), and the impulse of a step is exactly ``F_i dt_cfd``.
 
 Every ``output_interval`` the loop records ``T/T0`` and the spectra, and does a
-``run 0 pre yes`` (neighbour lists and forces rebuilt), so that a run resumed from a checkpoint
-at such a boundary repeats the uninterrupted run's steps. Checkpoints (particles by ID, gas
-state, time series) are written atomically every ``checkpoint_minutes`` of wall time at an
-output boundary. Drift (mean particle and gas momentum) is removed every ``drift_interval``.
+``run 0 pre yes`` (neighbour lists and forces rebuilt) with the drag array zeroed, so that a run
+resumed from a checkpoint at such a boundary starts from the same state in the same order and
+repeats the uninterrupted run's steps bit for bit (on one rank): LIGGGHTS' atom sorting is off
+(``atom_modify sort 0``), so its atoms stay in ID order, the order the checkpoint stores them
+in; the contacts are frictionless and keep no history, and the gas state is stored exactly.
+With several ranks atoms migrate between ranks and a resume agrees only to round-off.
+Checkpoints (particles by ID, gas state, time series) are written atomically every
+``checkpoint_minutes`` of wall time at an output boundary. Drift (mean particle and gas
+momentum) is removed every ``drift_interval``.
 """
 
 from __future__ import annotations
@@ -326,6 +331,8 @@ class Simulation:
                 if self.spec.momentum_log and self.gas is not None:
                     self.momentum_errors.append(self._momentum_error(lmp, p_before))
                 if self.step % self.out_every == 0 or self.step == self.n_total:
+                    if self.gas is not None:  # as after a resume: f holds no drag until the
+                        lmp.fix_atom_array("dragforce")[...] = 0.0  # next coupling adds it
                     lmp.command("run 0 pre yes post no")
                     x, v = self._record(lmp)
                     now = time.monotonic()

@@ -178,10 +178,10 @@ def test_resume_after_interruption_matches_uninterrupted(tmp_path):
     assert "resumed from checkpoint" in proc.stdout
     a, b = read_run(whole), read_run(part)
     np.testing.assert_array_equal(a.t_star.values, b.t_star.values)
-    # atoms are re-read in ID order on resume, so force sums may differ in the last bit;
-    # collisions amplify that slowly at phi = 0.2: agreement to 1e-6 over 4 t*
-    np.testing.assert_allclose(b.T_ratio.values, a.T_ratio.values, rtol=1e-6)
-    np.testing.assert_allclose(b.R.values, a.R.values, rtol=1e-5, atol=1e-12)
+    # one rank, atoms in ID order, no contact history, the gas state stored: bit for bit
+    np.testing.assert_array_equal(b.T_ratio.values, a.T_ratio.values)
+    for name in a.data_vars:
+        np.testing.assert_array_equal(b[name].values, a[name].values, err_msg=name)
     assert not (tmp_path / "part.nc.work").exists()
 
 
