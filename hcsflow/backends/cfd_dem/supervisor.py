@@ -63,6 +63,10 @@ def supervise(spec, keep_work: bool = False, stream=None) -> Path:
     if stdbuf:
         cmd = [stdbuf, "-oL", "-eL", *cmd]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    if spec.n_procs == 1:
+        # a singleton, not a rank of the SLURM job step it may run in: with the step's SLURM_*
+        # variables Open MPI's MPI_Init looks for SLURM's PMI and aborts
+        env = {k: v for k, v in env.items() if not k.startswith(("SLURM_", "PMI_", "PMIX_"))}
     recent: collections.deque[str] = collections.deque(maxlen=80)
     with open(worker_log, "a") as log:
         # a process that aborts can leave a torn multi-byte sequence: never fail on decoding
