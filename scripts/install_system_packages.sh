@@ -2,7 +2,8 @@
 # Install the Debian packages hcsflow needs, only when missing (idempotent and quiet):
 # LIGGGHTS (CFD-DEM), OpenFOAM v1912 (KT-TFM), Python's venv module, Mesa's EGL, with which
 # the VTK wheel renders the 3D pictures off-screen without a display (hcsflow.figures.snapshot),
-# and Chromium, in which the tests open the report (tests/test_report.py).
+# Chromium, in which the tests open the report (tests/test_report.py), and SLURM with munge, of
+# which tests/test_slurm.py starts a one-node cluster for the profile profiles/slurm.
 set -euo pipefail
 
 missing=()
@@ -12,7 +13,7 @@ command -v reactingTwoPhaseEulerFoam >/dev/null 2>&1 || missing+=(openfoam)
 command -v mpirun >/dev/null 2>&1 || missing+=(openmpi-bin)
 command -v make >/dev/null 2>&1 || missing+=(make)
 command -v chromium >/dev/null 2>&1 || missing+=(chromium)
-for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri; do
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri slurm-wlm munge; do
     dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
 done
 py=$(command -v python3.11 || command -v python3 || true)
