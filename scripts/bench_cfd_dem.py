@@ -12,8 +12,12 @@ state (phi, L*), and reports:
 Each run is repeated ``--repeat`` times, alternating, and the best (smallest) time of each
 quantity is kept: on a shared machine the best of several is the least disturbed.
 
+With ``--ranks 1 2``, instead: the coupled run on each number of MPI ranks (LIGGGHTS'
+domain decomposition, the gas solved on rank 0's grid and shared), alternating, best wall time
+of each, and the speed-up against one rank on the same case.
+
 Usage: ``python scripts/bench_cfd_dem.py [--phi 0.3] [--box-length 20] [--t-end 2]
-[--thermal-drag none|wylie] [--json]``.
+[--thermal-drag none|wylie] [--ranks 1 2] [--json]``.
 """
 
 from __future__ import annotations
@@ -30,9 +34,10 @@ from hcsflow.initial import initial_state_dataset, write_initial_state
 from hcsflow.output import read_run
 
 
-def _one(tmp: Path, name: str, case: CFDDEMCase, settings: CFDDEMSettings, initial: Path):
+def _one(tmp: Path, name: str, case: CFDDEMCase, settings: CFDDEMSettings, initial: Path,
+         n_procs: int = 1):
     spec = RunSpec(case=case, settings=settings, out=str(tmp / f"{name}.nc"),
-                   work_dir=str(tmp / f"{name}.work"), initial=str(initial))
+                   work_dir=str(tmp / f"{name}.work"), initial=str(initial), n_procs=n_procs)
     with open(tmp / f"{name}.log", "w") as log:
         supervise(spec, stream=log)
     return read_run(spec.out).attrs
@@ -46,9 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--re-t0", type=float, default=5.0)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--thermal-drag", default="none", choices=("none", "wylie"))
+    p.add_argument("--ranks", type=int, nargs="+", default=None)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     settings = CFDDEMSettings(thermal_drag=args.thermal_drag)
+    if args.ranks:
+        return _ranks(args, settings)
     variants = {"dem_alone": (True, settings), "coupled": (False, settings),
                 "coupled_no_pressure_force": (False, settings.replace(pressure_force=False))}
     with tempfile.TemporaryDirectory() as tmpdir:
@@ -89,6 +97,28 @@ def main(argv: list[str] | None = None) -> int:
     else:
         for k, v in out.items():
             print(f"{k:34s} {v:.6g}" if isinstance(v, float) else f"{k:34s} {v}")
+    return 0
+
+
+def _ranks(args: argparse.Namespace, settings: CFDDEMSettings) -> int:
+    """The coupled run on each number of ranks: best wall time and speed-up against one rank."""
+    case = CFDDEMCase(phi=args.phi, restitution=0.9, re_t0=args.re_t0,
+                      box_length=args.box_length, t_end=args.t_end)
+    walls: dict[int, list[float]] = {n: [] for n in args.ranks}
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        initial = tmp / "initial.nc"
+        write_initial_state(initial_state_dataset(args.phi, args.box_length, 1), initial)
+        for k in range(args.repeat):
+            for n in args.ranks:
+                attrs = _one(tmp, f"np{n}_{k}", case, settings, initial, n_procs=n)
+                walls[n].append(float(attrs["wall_seconds"]))
+    best = {n: min(w) for n, w in walls.items()}
+    serial = best.get(1)
+    out = {"phi": args.phi, "box_length": args.box_length, "t_end": args.t_end,
+           "repeat": args.repeat, "wall_seconds": walls, "best_wall_seconds": best,
+           "speedup_vs_one_rank": {n: serial / b for n, b in best.items()} if serial else None}
+    print(json.dumps(out) if args.json else json.dumps(out, indent=2))
     return 0
 
 
