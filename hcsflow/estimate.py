@@ -30,8 +30,10 @@ DEVICES = ("cpu", "cuda")
 
 
 def _study_cost(backend: Any, study: Mapping[str, Any], settings: Any) -> dict[str, float]:
-    """Jobs, core-hours, GPU-hours and the longest run of the runs of one study."""
-    cost = {"jobs": 0, "core_hours": 0.0, "gpu_hours": 0.0, "longest_run_hours": 0.0}
+    """The runs of one study: jobs, core- and GPU-hours, the largest memory, the disk, the
+    largest work space and the longest run."""
+    cost = {"jobs": 0, "core_hours": 0.0, "gpu_hours": 0.0, "peak_mem_mb": 0, "disk_mb": 0.0,
+            "work_mb": 0.0, "longest_run_hours": 0.0}
     for case in iter_cases(study):
         run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
                            case.t_end, case.rho_star, study["seed"])
@@ -40,6 +42,9 @@ def _study_cost(backend: Any, study: Mapping[str, Any], settings: Any) -> dict[s
         cost["jobs"] += k
         cost["core_hours"] += k * est.core_seconds / 3600.0
         cost["gpu_hours"] += k * est.gpu_seconds / 3600.0
+        cost["peak_mem_mb"] = max(cost["peak_mem_mb"], est.mem_mb)
+        cost["disk_mb"] += k * est.disk_mb
+        cost["work_mb"] = max(cost["work_mb"], est.work_mb)
         cost["longest_run_hours"] = max(cost["longest_run_hours"], est.seconds / 3600.0)
     return cost
 
@@ -70,22 +75,10 @@ def estimate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
     for study in cfg["studies"]:
         backend = BACKENDS[study["method"]]
         settings = backend.settings_type.from_mapping(method_settings(dict(cfg), study))
-        row = {"study": study["name"], "method": study["method"], "jobs": 0, "core_hours": 0.0,
-               "gpu_hours": 0.0, "peak_mem_mb": 0, "disk_mb": 0.0, "work_mb": 0.0,
-               "longest_run_hours": 0.0}
+        row = {"study": study["name"], "method": study["method"],
+               **_study_cost(backend, study, settings)}
         for case in iter_cases(study):
-            run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
-                               case.t_end, case.rho_star, study["seed"])
-            est = backend.estimate(run_case, settings)
-            k = study["replicates"]
-            row["jobs"] += k
-            row["core_hours"] += k * est.core_seconds / 3600.0
-            row["gpu_hours"] += k * est.gpu_seconds / 3600.0
-            row["peak_mem_mb"] = max(row["peak_mem_mb"], est.mem_mb)
-            row["disk_mb"] += k * est.disk_mb
-            row["work_mb"] = max(row["work_mb"], est.work_mb)
-            row["longest_run_hours"] = max(row["longest_run_hours"], est.seconds / 3600.0)
-            for rep in range(k):
+            for rep in range(study["replicates"]):
                 states[(case.phi, case.box_length, study["seed"], rep)] = n_particles(
                     case.phi, case.box_length)
         alternatives.extend(_alternatives(backend, study, settings))
