@@ -275,6 +275,19 @@ def _block_sum(buf, tid, nvals):
         half //= 2
 
 
+@cuda.jit(device=True, inline=True)
+def _block_sum3_into(buf, tid, x, y, z, out, p):
+    """Sum each thread's ``(x, y, z)`` over the block (:func:`_block_sum`) into ``out[p]``."""
+    buf[0, tid] = x
+    buf[1, tid] = y
+    buf[2, tid] = z
+    _block_sum(buf, tid, 3)
+    if tid == 0:
+        out[p, 0] = buf[0, 0]
+        out[p, 1] = buf[1, 0]
+        out[p, 2] = buf[2, 0]
+
+
 @cuda.jit
 def sphere_links(f, owner, pos, vel, omg, m, shell2, galilean, force, torque):
     """Bounce-back along every link of sphere ``p = blockIdx`` and its force and torque.
@@ -541,14 +554,7 @@ def refill_uncovered(f, solid, uncov, pos, vel, omg, m, given):
         sx_ += mx
         sy_ += my
         sz_ += mz
-    buf[0, tid] = sx_
-    buf[1, tid] = sy_
-    buf[2, tid] = sz_
-    _block_sum(buf, tid, 3)
-    if tid == 0:
-        given[p, 0] = buf[0, 0]
-        given[p, 1] = buf[1, 0]
-        given[p, 2] = buf[2, 0]
+    _block_sum3_into(buf, tid, sx_, sy_, sz_, given, p)
 
 
 @cuda.jit
@@ -578,14 +584,7 @@ def take_covered(f, solid, uncov, cov, pos, m, taken):
             sy_ += my
             sz_ += mz
             cov[a, b, c] = 0
-    buf[0, tid] = sx_
-    buf[1, tid] = sy_
-    buf[2, tid] = sz_
-    _block_sum(buf, tid, 3)
-    if tid == 0:
-        taken[p, 0] = buf[0, 0]
-        taken[p, 1] = buf[1, 0]
-        taken[p, 2] = buf[2, 0]
+    _block_sum3_into(buf, tid, sx_, sy_, sz_, taken, p)
 
 
 @cuda.jit

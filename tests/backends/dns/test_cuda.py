@@ -70,14 +70,19 @@ CUDA_SCRIPT = textwrap.dedent("""
 """)
 
 
+def _in_simulator(repo, script: str) -> dict:
+    """Run ``script`` in a fresh interpreter under numba's CUDA simulator; its last JSON line."""
+    env = {**os.environ, "NUMBA_ENABLE_CUDASIM": "1", "PYTHONWARNINGS": "ignore"}
+    proc = subprocess.run([sys.executable, "-c", script], cwd=repo, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def test_cuda_kernels_in_simulator(repo):
     # numba's CUDA simulator runs the device kernels in Python threads: same float64 arithmetic
     # as the CPU kernels up to evaluation order, so agreement to 1e-15 (round-off).
-    env = {**os.environ, "NUMBA_ENABLE_CUDASIM": "1", "PYTHONWARNINGS": "ignore"}
-    proc = subprocess.run([sys.executable, "-c", CUDA_SCRIPT], cwd=repo, env=env,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out = _in_simulator(repo, CUDA_SCRIPT)
     for key, value in out.items():
         if key.startswith("changed_"):  # the kernels did act (the comparison is not vacuous)
             assert value > 1e-9, (key, value)
@@ -128,11 +133,7 @@ def test_cuda_resume_and_repeat_bit_for_bit_in_simulator(repo):
     # the same bits at the fluid nodes and for the spheres: tolerance 0. (Solid nodes keep
     # stale slots of an earlier step, which no kernel reads; they differ after a resume on the
     # CPU as well.)
-    env = {**os.environ, "NUMBA_ENABLE_CUDASIM": "1", "PYTHONWARNINGS": "ignore"}
-    proc = subprocess.run([sys.executable, "-c", RESUME_SCRIPT], cwd=repo, env=env,
-                          capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out = _in_simulator(repo, RESUME_SCRIPT)
     assert out["n_log"] == 2 and out["moved"] > 0.05, out
     for key, value in out.items():
         if key.startswith(("resume_", "repeat_")):
