@@ -157,6 +157,11 @@ def dns_units(
     )
 
 
+def _is_populations(arr: np.ndarray) -> bool:
+    """``arr`` is a population array ``f[q, x, y, z]`` (which the CPU stores padded)."""
+    return arr.ndim == 4 and arr.shape[0] == 19
+
+
 class CpuOps:
     """The lattice operations of :class:`Simulation` on the CPU (numba kernels)."""
 
@@ -164,10 +169,8 @@ class CpuOps:
 
     def to_device(self, arr: np.ndarray) -> np.ndarray:
         """A copy of ``arr``; population arrays (19, nx, ny, nz) padded (:func:`.padded_like`)."""
-        if arr.ndim == 4 and arr.shape[0] == 19:
-            from hcsflow.backends.dns import kernels_cpu
-
-            out = kernels_cpu.padded_like(arr)
+        if _is_populations(arr):
+            out = self.empty_like(arr)
             out[...] = arr
             return out
         return np.ascontiguousarray(arr).copy()
@@ -176,7 +179,7 @@ class CpuOps:
         return np.array(arr, copy=True, order="C")
 
     def empty_like(self, arr: np.ndarray) -> np.ndarray:
-        if arr.ndim == 4 and arr.shape[0] == 19:
+        if _is_populations(arr):
             from hcsflow.backends.dns import kernels_cpu
 
             return kernels_cpu.padded_like(arr)
