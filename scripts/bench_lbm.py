@@ -8,9 +8,10 @@ of arrays and ``zyxf`` = array of structures, each with arrays allocated in the 
 expects; field size fixed at code generation or left generic), the best lbmpy configuration and
 hcsflow's ratio to it. Every kernel's time is the best of ``--repeats`` runs of ``--steps``
 steps. Memory bandwidth: stream-like copy and triad loops (numba, the same thread count) on
-arrays of 256 MiB (main memory) and on arrays of the kernel's own footprint (two population
-arrays); each kernel's effective bandwidth (304 and 152 bytes per node update) is given as a
-fraction of both. Then the full DNS step with particles at ``--phi`` (cost of the coupling).
+arrays of 256 MiB (main memory) and on arrays of the float64 kernel's footprint (two float64
+population arrays, measured once per thread count and used for both precisions); each kernel's
+effective bandwidth (304 and 152 bytes per node update) is given as a fraction of both. Then
+the full DNS step with particles at ``--phi`` (cost of the coupling).
 Usage: ``python scripts/bench_lbm.py [--size 64] [--steps 20] [--threads 1 2]``.
 lbmpy is optional: without it its entries are null.
 """
@@ -18,6 +19,7 @@ lbmpy is optional: without it its entries are null.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import itertools
 import json
 import math
@@ -58,6 +60,14 @@ def bandwidth(n_bytes: int, repeats: int = 5) -> dict[str, float]:
     a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
     return {"copy_gb_s": 16 * n / _best(lambda: _copy(a, b), repeats) / 1e9,
             "triad_gb_s": 24 * n / _best(lambda: _triad(a, b, c, 3.0), repeats) / 1e9}
+
+
+def _version(package: str) -> str | None:
+    """The installed version of ``package``, or None (lbmpy and pystencils are optional)."""
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return None
 
 
 def _lbmpy_arrays(size: int, layout: str, dtype: str) -> list[np.ndarray]:
@@ -127,13 +137,9 @@ def main() -> None:
     parser.add_argument("--phi", type=float, default=0.2)
     parser.add_argument("--resolution", type=int, default=8)
     args = parser.parse_args()
-    import lbmpy  # noqa: F401  (only its version)
-    import pystencils
-
     out: dict[str, object] = {
         "size": args.size, "steps": args.steps, "repeats": args.repeats,
-        "lbmpy": getattr(lbmpy, "__version__", None), "pystencils": pystencils.__version__,
-        "runs": [],
+        "lbmpy": _version("lbmpy"), "pystencils": _version("pystencils"), "runs": [],
     }
     for threads in args.threads:
         numba.set_num_threads(threads)
