@@ -62,7 +62,7 @@ TINY = {
 TABLES = ("stability.csv", "critical_size.csv", "replicates.csv", "stability.nc")
 #: the parts of the workflow a run needs, where present (the package is imported from the
 #: repository)
-WORKFLOW = ("Snakefile", "config.yaml", "config", "workflow", "envs", "templates")
+WORKFLOW = ("Snakefile", "config.yaml", "config", "workflow", "templates")
 
 
 def _which(name: str) -> str | None:
