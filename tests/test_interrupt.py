@@ -107,27 +107,26 @@ def test_interrupted_workflow_resumes_from_its_checkpoint(method, sig, reference
                                                           tmp_path):
     expected = reference(method)
     wd = _workdir(tmp_path, "wd", method)
-    log = open(tmp_path / "first.log", "w")  # noqa: SIM115 (closed below)
-    proc = subprocess.Popen(_command(repo, python, wd), stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-    try:
-        deadline = time.monotonic() + 600
-        fast_done = wd / "results/tables/fast_stability.csv"
-        while not (_checkpoints(wd, method) and fast_done.exists()):
-            assert proc.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
-            assert time.monotonic() < deadline, "no checkpoint within 600 s"
-            time.sleep(0.2)
-        time.sleep(1.5)  # a later checkpoint than the first, still in the middle of the run
-        assert proc.poll() is None, "the run finished before the interruption: make it longer"
-        os.killpg(proc.pid, sig)  # Snakemake and every job at once
-        proc.wait(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-        log.close()
-    run_file = wd / "results/runs" / method / "slow"
-    assert not list(run_file.rglob("rep0.nc")), "an interrupted run left a run file"
+    with open(tmp_path / "first.log", "w") as log:
+        proc = subprocess.Popen(_command(repo, python, wd), stdout=log,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            deadline = time.monotonic() + 600
+            fast_done = wd / "results/tables/fast_stability.csv"
+            while not (_checkpoints(wd, method) and fast_done.exists()):
+                assert proc.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
+                assert time.monotonic() < deadline, "no checkpoint within 600 s"
+                time.sleep(0.2)
+            time.sleep(1.5)  # a later checkpoint than the first, still in the middle of the run
+            assert proc.poll() is None, "the run finished before the interruption: make it longer"
+            os.killpg(proc.pid, sig)  # Snakemake and every job at once
+            proc.wait(timeout=120)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    slow_runs = wd / "results/runs" / method / "slow"
+    assert not list(slow_runs.rglob("rep0.nc")), "an interrupted run left a run file"
     assert _checkpoints(wd, method), "the checkpoint was lost"
     fast_run = _run_file(wd, method, "fast")
     fast_mtime = fast_run.stat().st_mtime_ns
