@@ -23,9 +23,13 @@ CUDA_SCRIPT = textwrap.dedent("""
     out = {}
     for name, extra_cpu in (("plain", ()), ("masked", (solid,)),
                             ("forced", (1e-3, -2e-3, 4e-4, solid))):
-        cpu = f.copy()
+        src = kernels_cpu.padded_like(f)
+        src[...] = f
+        cpu = kernels_cpu.padded_like(f)
+        cpu[...] = f
         getattr(kernels_cpu, "stream_collide" + ("" if name == "plain" else "_" + name))(
-            f, cpu, le, lo, *extra_cpu)
+            src, cpu, le, lo, *extra_cpu)
+        cpu = np.array(cpu)
         d_src = cuda.to_device(f)
         d_dst = cuda.to_device(f.copy())
         extra = tuple(cuda.to_device(a) if isinstance(a, np.ndarray) else a for a in extra_cpu)

@@ -46,15 +46,14 @@ def _padded(f: np.ndarray) -> np.ndarray:
     return out
 
 
-# z lengths: interior nodes (nz - 2) fewer than one vector chunk, a whole number of chunks,
-# and a remainder (the overlapping last chunk).
-SHAPES = [(5, 6, 7), (4, 3, 10), (3, 4, 13), (2, 2, 3)]
+# z lengths: fewer nodes than one vector chunk (4 in float64, 8 in float32), a whole number of
+# chunks, a remainder (the overlapping last chunk), and rows of one node.
+SHAPES = [(5, 6, 7), (4, 3, 10), (3, 4, 13), (2, 2, 3), (2, 3, 16), (3, 2, 1)]
 
 
-@pytest.mark.parametrize("padded", [False, True], ids=["contiguous", "padded"])
 @pytest.mark.parametrize("shape", SHAPES, ids=lambda s: "x".join(map(str, s)))
 @pytest.mark.parametrize("dtype, tol", [("float64", 1e-15), ("float32", 3e-7)])
-def test_cpu_kernels_match_reference(dtype, tol, shape, padded):
+def test_cpu_kernels_match_reference(dtype, tol, shape):
     # float64: the same arithmetic in another order (round-off). float32: the moments are summed
     # in float32 (19 terms, ulp(0.34) = 3e-8), so a few tens of ulps at most.
     rng = np.random.default_rng(1)
@@ -62,54 +61,61 @@ def test_cpu_kernels_match_reference(dtype, tol, shape, padded):
     f = f.astype(dtype)
     lam_e, lam_o = relaxation_rates(0.1)
     g = (1e-3, -2e-3, 5e-4)
-    src = _padded(f) if padded else f
-    out = kernels_cpu.padded_like(f) if padded else np.empty_like(f)
+    src = _padded(f)
+    out = kernels_cpu.padded_like(f)
     kernels_cpu.stream_collide_forced(src, out, lam_e, lam_o, *g, np.zeros(shape, np.uint8))
     assert np.abs(out - _reference_step(f, lam_e, lam_o, g)).max() < tol
     kernels_cpu.stream_collide(src, out, lam_e, lam_o)
     assert np.abs(out - _reference_step(f, lam_e, lam_o, (0, 0, 0))).max() < tol
+    # The kernels write the halos of f_src, never its nodes.
+    assert np.array_equal(src, f)
 
 
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
-def test_masked_kernel_skips_solid_nodes_and_padding_changes_nothing(dtype):
-    # Fluid nodes get the reference step, bit for bit the same in padded and contiguous storage;
-    # solid nodes keep what f_dst held.
+def test_masked_kernel_skips_solid_nodes_and_equals_the_plain_one_on_fluid(dtype):
+    # Fluid nodes get the reference step; solid nodes keep what f_dst held; with no solid node
+    # the masked kernel gives the plain kernel's values bit for bit.
     rng = np.random.default_rng(2)
     shape = (6, 5, 16)
     f = (WEIGHTS[:, None, None, None] * (1 + 0.05 * rng.standard_normal((19, *shape))))
     f = f.astype(dtype)
     solid = (rng.random(shape) < 0.3).astype(np.uint8)
     lam_e, lam_o = relaxation_rates(0.05)
-    outs = []
-    for padded in (False, True):
-        src = _padded(f) if padded else f
-        out = kernels_cpu.padded_like(f) if padded else np.empty_like(f)
-        out[...] = -1.0
-        kernels_cpu.stream_collide_masked(src, out, lam_e, lam_o, solid)
-        outs.append(np.array(out))
-    assert np.array_equal(outs[0], outs[1])
+    src = _padded(f)
+    out = kernels_cpu.padded_like(f)
+    out[...] = -1.0
+    kernels_cpu.stream_collide_masked(src, out, lam_e, lam_o, solid)
     ref = _reference_step(f, lam_e, lam_o, (0, 0, 0))
     fluid = solid == 0
     tol = 1e-15 if dtype == "float64" else 3e-7
-    assert np.abs(outs[0][:, fluid] - ref[:, fluid]).max() < tol
-    assert np.all(outs[0][:, ~fluid] == -1.0)
+    assert np.abs(out[:, fluid] - ref[:, fluid]).max() < tol
+    assert np.all(out[:, ~fluid] == -1.0)
+    plain = kernels_cpu.padded_like(f)
+    kernels_cpu.stream_collide(src, plain, lam_e, lam_o)
+    kernels_cpu.stream_collide_masked(src, out, lam_e, lam_o, np.zeros(shape, np.uint8))
+    assert np.array_equal(out, plain)
 
 
-def test_padded_layout_spreads_rows_over_cache_sets():
+def test_padded_layout_has_row_halos_and_spreads_rows_over_cache_sets():
     f = np.empty((19, 64, 64, 64))
     p = kernels_cpu.padded_like(f)
     assert p.shape == f.shape and p.dtype == f.dtype
-    assert p[3, 7].flags.c_contiguous
+    rows = kernels_cpu._rows(p)
+    assert rows.shape == (19, 64, 64, 66) and rows[3, 7].flags.c_contiguous
+    assert np.shares_memory(rows[..., 1:65], p) and np.array_equal(rows[..., 1:65], p)
     assert p.strides[1] % 4096 != 0 and p.strides[0] % 4096 != 0
 
 
-def test_kernel_refuses_overlapping_or_strided_arrays():
-    f = np.ones((19, 4, 4, 8))
+def test_kernel_refuses_overlapping_unpadded_or_mismatched_arrays():
+    f = kernels_cpu.padded_like(np.empty((19, 4, 4, 8)))
     lam_e, lam_o = relaxation_rates(0.1)
     with pytest.raises(ValueError, match="distinct"):
         kernels_cpu.stream_collide(f, f, lam_e, lam_o)
-    with pytest.raises(ValueError, match="C-contiguous"):
-        kernels_cpu.stream_collide(f[..., ::2], np.ones((19, 4, 4, 4)), lam_e, lam_o)
+    with pytest.raises(ValueError, match="padded_like"):
+        kernels_cpu.stream_collide(f, np.ones((19, 4, 4, 8)), lam_e, lam_o)
+    with pytest.raises(ValueError, match="padded_like"):
+        kernels_cpu.stream_collide(f[..., ::2], kernels_cpu.padded_like(f[..., ::2]), lam_e,
+                                   lam_o)
     with pytest.raises(ValueError, match="one dtype"):
         kernels_cpu.stream_collide(f, np.ones((19, 4, 4, 8), np.float32), lam_e, lam_o)
 
@@ -122,11 +128,11 @@ def test_shear_wave_decays_at_lattice_viscosity():
     k = 2 * math.pi / n
     y = np.arange(n)
     ux = amp * np.sin(k * y)
-    f = np.empty((19, 4, n, 4))
+    f = kernels_cpu.padded_like(np.empty((19, 4, n, 4)))
     for q in range(19):
         cu = VELOCITIES[q, 0] * ux
         f[q] = (WEIGHTS[q] * (1 + 3 * cu + 4.5 * cu**2 - 1.5 * ux**2))[None, :, None]
-    tmp = np.empty_like(f)
+    tmp = kernels_cpu.padded_like(f)
     amplitudes = []
     for t in range(400):
         kernels_cpu.stream_collide(f, tmp, lam_e, lam_o)

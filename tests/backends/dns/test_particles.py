@@ -32,9 +32,9 @@ def test_poiseuille_exact_with_magic_parameter():
     link_force = np.zeros((len(links), 3))
     nu, gx = 1.0 / 6.0, 1e-6
     lam_e, lam_o = relaxation_rates(nu)
-    f = np.empty((19, nx, ny, nz))
+    f = kernels_cpu.padded_like(np.empty((19, nx, ny, nz)))
     kernels_cpu.fill_equilibrium(f, 1.0, 0.0, 0.0, 0.0)
-    tmp = np.empty_like(f)
+    tmp = kernels_cpu.padded_like(f)
     for _ in range(int(15 * (nz - 2) ** 2 / nu)):
         bounce_back.apply_links(f, nodes, dirs, u_b, 0.0, link_force)
         kernels_cpu.stream_collide_forced(f, tmp, lam_e, lam_o, gx, 0.0, 0.0, solid)
