@@ -14,7 +14,7 @@ CUDA_SCRIPT = textwrap.dedent("""
     from numba import cuda
     from hcsflow.backends.dns import kernels_cpu, kernels_cuda
     from hcsflow.backends.dns.lattice import WEIGHTS, relaxation_rates
-    from hcsflow.backends.dns.solver import Simulation
+    from hcsflow.backends.dns.solver import CpuOps, Simulation
     rng = np.random.default_rng(2)
     shape = (3, 4, 5)
     f = WEIGHTS[:, None, None, None] * (1 + 0.05 * rng.standard_normal((19, *shape)))
@@ -23,10 +23,7 @@ CUDA_SCRIPT = textwrap.dedent("""
     out = {}
     for name, extra_cpu in (("plain", ()), ("masked", (solid,)),
                             ("forced", (1e-3, -2e-3, 4e-4, solid))):
-        src = kernels_cpu.padded_like(f)
-        src[...] = f
-        cpu = kernels_cpu.padded_like(f)
-        cpu[...] = f
+        src, cpu = CpuOps().to_device(f), CpuOps().to_device(f)  # padded, as the kernels need
         getattr(kernels_cpu, "stream_collide" + ("" if name == "plain" else "_" + name))(
             src, cpu, le, lo, *extra_cpu)
         cpu = np.array(cpu)
