@@ -50,14 +50,13 @@ def fluid_mlups(size: int, dtype: str = "float64", device: str = "cpu", steps: i
         raise ValueError(f"steps = {steps!r} must be >= 1")
     ops = make_ops(device)
     f = ops.to_device(np.empty((19, size, size, size), dtype=dtype))
-    g = ops.empty_like(f)
     ops.fill_equilibrium(f, 1.0, (0.01, 0.0, 0.0))
     lam_e, lam_o = lattice.relaxation_rates(1.0 / 6.0)
-    state = [f, g]
+    pushed = [True]
 
     def step() -> None:
-        ops.stream_collide(state[0], state[1], lam_e, lam_o)
-        state.reverse()
+        ops.stream_collide(f, lam_e, lam_o, pushed[0])
+        pushed[0] = not pushed[0]
 
     seconds = _time_steps(step, ops.synchronize, steps, repeats)
     return size**3 * steps / seconds / 1e6

@@ -10,8 +10,9 @@ Link bounce-back with moving walls (Ladd 1994): for a fluid node ``x`` whose nei
     f_qbar(x, t+1) = f_q*(x, t) - 6 w_q rho_0 (c_q . u_b),   u_b = V + Omega x (x_b - X),
 
 with ``x_b = x + c_q/2`` the link midpoint and ``rho_0 = 1``. The reflected value is written into
-the ``qbar`` slot of the solid node ``x + c_q`` (a ghost slot that the pull-stream of the fluid
-node reads). Momentum exchange gives the force on the sphere from this link,
+the place of ``f*_qbar`` of the solid node ``x + c_q`` (a ghost that the pull-stream of the fluid
+node reads; where the place is depends on the layout, :mod:`.layout`). Momentum exchange gives
+the force on the sphere from this link,
 
     F = c_q (f_q* + f_qbar) - g u_b (f_q* - f_qbar),
 
@@ -30,6 +31,7 @@ import numpy as np
 from numba import prange
 
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
+from hcsflow.backends.dns.layout import post_slot
 from hcsflow.backends.dns.solid_map import (
     PARALLEL_MIN_ROWS,
     PARALLEL_MIN_SPHERES,
@@ -267,55 +269,56 @@ def build_links(owner, positions, velocities, omegas, radius):
 
 
 @numba.njit(cache=True, inline="always")
-def bounce_core(f, a, b, c, q, ux, uy, uz, galilean):
+def bounce_core(f, a, b, c, q, ux, uy, uz, galilean, pushed):
     """Bounce back the link from fluid node ``(a, b, c)`` along ``c_q`` off a wall moving at
     ``u_b = (ux, uy, uz)``; returns the link's force ``(fx, fy, fz)`` on the sphere.
 
     The one definition of a link's physics: the CPU's :func:`apply_links` and the CUDA path's
-    per-sphere kernel (:mod:`.kernels_cuda`) both call it. Writes the ghost slot
-    ``f[qbar, x + c_q]``; lattice units, momentum per step.
+    per-sphere kernel (:mod:`.kernels_cuda`) both call it. Reads ``f*_q(x)`` and writes the
+    ghost ``f*_qbar(x + c_q)`` of the solid node, both where ``f``'s layout keeps them
+    (:func:`.layout.post_slot`, ``pushed``); lattice units, momentum per step.
     """
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     cx, cy, cz = VELOCITIES[q, 0], VELOCITIES[q, 1], VELOCITIES[q, 2]
-    fq = np.float64(f[q, a, b, c])
+    r, i, j, k = post_slot(q, a, b, c, nx, ny, nz, pushed)
+    fq = np.float64(f[r, i, j, k])
     cu = cx * ux + cy * uy + cz * uz
     fb = fq - 6.0 * WEIGHTS[q] * cu
-    qb = OPPOSITE[q]
-    i = _step_index(a + cx, nx)
-    j = _step_index(b + cy, ny)
-    k = _step_index(c + cz, nz)
-    f[qb, i, j, k] = fb
-    fb = np.float64(f[qb, i, j, k])  # the value stored (storage rounding included)
+    r, i, j, k = post_slot(OPPOSITE[q], _step_index(a + cx, nx), _step_index(b + cy, ny),
+                           _step_index(c + cz, nz), nx, ny, nz, pushed)
+    f[r, i, j, k] = fb
+    fb = np.float64(f[r, i, j, k])  # the value stored (storage rounding included)
     tot = fq + fb
     dif = galilean * (fq - fb)
     return cx * tot - dif * ux, cy * tot - dif * uy, cz * tot - dif * uz
 
 
 @numba.njit(cache=True)
-def _bounce(f, nodes, dirs, u_b, galilean, link_force, s):
+def _bounce(f, nodes, dirs, u_b, galilean, pushed, link_force, s):
     """Bounce-back and force of link ``s`` (see :func:`apply_links`)."""
     fx, fy, fz = bounce_core(f, nodes[s, 0], nodes[s, 1], nodes[s, 2], dirs[s],
-                             u_b[s, 0], u_b[s, 1], u_b[s, 2], galilean)
+                             u_b[s, 0], u_b[s, 1], u_b[s, 2], galilean, pushed)
     link_force[s, 0] = fx
     link_force[s, 1] = fy
     link_force[s, 2] = fz
 
 
 @numba.njit(parallel=True, cache=True)
-def apply_links(f, nodes, dirs, u_b, galilean, link_force):
+def apply_links(f, nodes, dirs, u_b, galilean, pushed, link_force):
     """Bounce back along every link (ghost-slot write) and store each link's force.
 
     ``link_force[l] = c_q (f_q* + f_qbar) - galilean u_b (f_q* - f_qbar)`` (lattice units,
-    momentum per step). ``f`` holds post-collision populations; ``nodes`` must lie in the box.
-    Links are independent (each writes its own ghost slot), so they run in parallel.
+    momentum per step). ``f`` holds post-collision populations in the layout ``pushed``
+    (:mod:`.layout`); ``nodes`` must lie in the box. Links are independent (each writes its own
+    ghost place, and reads a fluid node's, which no link writes), so they run in parallel.
     """
     n = nodes.shape[0]
     if n < PARALLEL_MIN_ROWS:
         for s in range(n):
-            _bounce(f, nodes, dirs, u_b, galilean, link_force, s)
+            _bounce(f, nodes, dirs, u_b, galilean, pushed, link_force, s)
     else:
         for s in prange(n):
-            _bounce(f, nodes, dirs, u_b, galilean, link_force, s)
+            _bounce(f, nodes, dirs, u_b, galilean, pushed, link_force, s)
 
 
 @numba.njit(cache=True)

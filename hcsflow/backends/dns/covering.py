@@ -21,6 +21,7 @@ import numpy as np
 from numba import prange
 
 from hcsflow.backends.dns.lattice import VELOCITIES, WEIGHTS
+from hcsflow.backends.dns.layout import post_slot
 from hcsflow.backends.dns.solid_map import PARALLEL_MIN_ROWS, _step_index, _wrap
 
 PARALLEL_MIN_REFILL = 256
@@ -54,9 +55,10 @@ def surface_velocity(positions, velocities, omegas, nodes_p, shape):
 
 
 @numba.njit(cache=True, inline="always")
-def refill_core(f, solid, a, b, c, ux, uy, uz):
+def refill_core(f, solid, a, b, c, ux, uy, uz, pushed):
     """Refill node ``(a, b, c)`` with ``f^eq(rho_n, u)``, ``rho_n`` the mean density of its
-    neighbours with ``solid == 0`` (1 if none). The one definition (CPU and CUDA)."""
+    neighbours with ``solid == 0`` (1 if none). Populations where ``f``'s layout keeps them
+    (:func:`.layout.post_slot`). The one definition (CPU and CUDA)."""
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     rho_sum = 0.0
     n_fluid = 0
@@ -68,22 +70,26 @@ def refill_core(f, solid, a, b, c, ux, uy, uz):
             continue
         n_fluid += 1
         for r in range(19):
-            rho_sum += f[r, i, j, k]
+            s, ii, jj, kk = post_slot(r, i, j, k, nx, ny, nz, pushed)
+            rho_sum += f[s, ii, jj, kk]
     rho = rho_sum / n_fluid if n_fluid > 0 else 1.0
     usq = ux * ux + uy * uy + uz * uz
     for q in range(19):
         cu = VELOCITIES[q, 0] * ux + VELOCITIES[q, 1] * uy + VELOCITIES[q, 2] * uz
-        f[q, a, b, c] = WEIGHTS[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
+        s, ii, jj, kk = post_slot(q, a, b, c, nx, ny, nz, pushed)
+        f[s, ii, jj, kk] = WEIGHTS[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
 
 
 @numba.njit(cache=True, inline="always")
-def momentum_core(f, a, b, c):
-    """``sum_q f_q c_q`` at node ``(a, b, c)`` (float64), a tuple. The one definition."""
+def momentum_core(f, a, b, c, pushed):
+    """``sum_q f*_q c_q`` at node ``(a, b, c)`` (float64), a tuple. The one definition."""
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     mx = 0.0
     my = 0.0
     mz = 0.0
     for q in range(19):
-        v = np.float64(f[q, a, b, c])
+        s, i, j, k = post_slot(q, a, b, c, nx, ny, nz, pushed)
+        v = np.float64(f[s, i, j, k])
         mx += v * VELOCITIES[q, 0]
         my += v * VELOCITIES[q, 1]
         mz += v * VELOCITIES[q, 2]
@@ -91,15 +97,15 @@ def momentum_core(f, a, b, c):
 
 
 @numba.njit(cache=True)
-def _refill_node(f, solid, nodes_p, u_nodes, s):
+def _refill_node(f, solid, nodes_p, u_nodes, pushed, s):
     """Refill node ``s`` of ``nodes_p`` (see :func:`refill`; its momentum is then read back by
     :func:`_node_momentum`, storage rounding included)."""
     refill_core(f, solid, nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2], u_nodes[s, 0],
-                u_nodes[s, 1], u_nodes[s, 2])
+                u_nodes[s, 1], u_nodes[s, 2], pushed)
 
 
 @numba.njit(parallel=True, cache=True)
-def refill(f, solid, nodes_p, u_nodes, momentum):
+def refill(f, solid, nodes_p, u_nodes, pushed, momentum):
     """Refill uncovered nodes with ``f^eq(rho_n, u_n)``; ``momentum[s] = rho_n u_n`` (given out).
 
     ``rho_n`` is the mean density of the node's fluid neighbours (1 when it has none); the nodes
@@ -107,7 +113,8 @@ def refill(f, solid, nodes_p, u_nodes, momentum):
     does the same in parallel, and so does this one). ``solid`` must already mark the nodes as
     fluid (:func:`.solid_map.update_owner`); a node covered again in the same step (``solid == 1``)
     is filled as well, and its momentum then goes to the covering sphere (:func:`node_momentum`).
-    ``nodes_p`` (rows ``i, j, k, p``) must be distinct nodes inside the box.
+    ``nodes_p`` (rows ``i, j, k, p``) must be distinct nodes inside the box; ``f`` is in the
+    layout ``pushed`` (:mod:`.layout`).
     """
     for s in range(nodes_p.shape[0]):
         a, b, c = nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2]
@@ -116,12 +123,12 @@ def refill(f, solid, nodes_p, u_nodes, momentum):
     n = nodes_p.shape[0]
     if n < PARALLEL_MIN_REFILL:
         for s in range(n):
-            _refill_node(f, solid, nodes_p, u_nodes, s)
-            _node_momentum(f, nodes_p, momentum, s)
-    else:  # each node is written only by its own iteration and read by none
+            _refill_node(f, solid, nodes_p, u_nodes, pushed, s)
+            _node_momentum(f, nodes_p, pushed, momentum, s)
+    else:  # each node writes only its own places, which no other node reads
         for s in prange(n):
-            _refill_node(f, solid, nodes_p, u_nodes, s)
-            _node_momentum(f, nodes_p, momentum, s)
+            _refill_node(f, solid, nodes_p, u_nodes, pushed, s)
+            _node_momentum(f, nodes_p, pushed, momentum, s)
     for s in range(nodes_p.shape[0]):
         a, b, c = nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2]
         if solid[a, b, c] == 2:
@@ -129,21 +136,21 @@ def refill(f, solid, nodes_p, u_nodes, momentum):
 
 
 @numba.njit(cache=True)
-def _node_momentum(f, nodes_p, momentum, s):
-    """``momentum[s] = sum_q f_q c_q`` at node ``s`` of ``nodes_p``."""
-    mx, my, mz = momentum_core(f, nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2])
+def _node_momentum(f, nodes_p, pushed, momentum, s):
+    """``momentum[s] = sum_q f*_q c_q`` at node ``s`` of ``nodes_p``."""
+    mx, my, mz = momentum_core(f, nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2], pushed)
     momentum[s, 0] = mx
     momentum[s, 1] = my
     momentum[s, 2] = mz
 
 
 @numba.njit(parallel=True, cache=True)
-def node_momentum(f, nodes_p, momentum):
+def node_momentum(f, nodes_p, pushed, momentum):
     """``momentum[s] = sum_q f_q c_q`` at the covered nodes ``nodes_p`` (taken by the sphere)."""
     n = nodes_p.shape[0]
     if n < PARALLEL_MIN_ROWS:
         for s in range(n):
-            _node_momentum(f, nodes_p, momentum, s)
+            _node_momentum(f, nodes_p, pushed, momentum, s)
     else:
         for s in prange(n):
-            _node_momentum(f, nodes_p, momentum, s)
+            _node_momentum(f, nodes_p, pushed, momentum, s)

@@ -168,20 +168,21 @@ def kernel_signatures() -> dict[str, list[str]]:
         out[name] = []
     for dt in ("float64", "float32"):
         f = f"{dt}[:, :, :, ::1]"
-        out["stream_collide"].append(f"({f}, {f}, float64, float64)")
-        out["stream_collide_masked"].append(f"({f}, {f}, float64, float64, {u1_3})")
+        out["stream_collide"].append(f"({f}, float64, float64, boolean)")
+        out["stream_collide_masked"].append(f"({f}, float64, float64, {u1_3}, boolean)")
         out["stream_collide_forced"].append(
-            f"({f}, {f}, float64, float64, float64, float64, float64, {u1_3})")
+            f"({f}, float64, float64, float64, float64, float64, {u1_3}, boolean)")
         out["fill_equilibrium"].append(f"({f}, float64, float64, float64, float64)")
-        out["shift_velocity"].append(f"({f}, {u1_3}, float64, float64, float64)")
+        out["shift_velocity"].append(f"({f}, {u1_3}, float64, float64, float64, boolean)")
         out.setdefault("sphere_links", []).append(
-            f"({f}, {i4_3}, {f8_2}, {f8_2}, {f8_2}, int64, float64, float64, {f8_2}, {f8_2})")
+            f"({f}, {i4_3}, {f8_2}, {f8_2}, {f8_2}, int64, float64, float64, boolean, {f8_2}, "
+            f"{f8_2})")
         out.setdefault("refill_uncovered", []).append(
-            f"({f}, {u1_3}, {i4_3}, {f8_2}, {f8_2}, {f8_2}, int64, {f8_2})")
+            f"({f}, {u1_3}, {i4_3}, {f8_2}, {f8_2}, {f8_2}, int64, boolean, {f8_2})")
         out.setdefault("take_covered", []).append(
-            f"({f}, {u1_3}, {i4_3}, {i4_3}, {f8_2}, int64, {f8_2})")
-        out.setdefault("fluid_row_totals", []).append(f"({f}, {u1_3}, {f8_2})")
-        out.setdefault("shift_velocity_dev", []).append(f"({f}, {u1_3}, float64[::1])")
+            f"({f}, {u1_3}, {i4_3}, {i4_3}, {f8_2}, int64, boolean, {f8_2})")
+        out.setdefault("fluid_row_totals", []).append(f"({f}, {u1_3}, boolean, {f8_2})")
+        out.setdefault("shift_velocity_dev", []).append(f"({f}, {u1_3}, float64[::1], boolean)")
     out["total_forces"] = [f"({f8_2}, {f8_2}, {f8_2}, {f8_2}, {f8_2}, float64, float64, "
                            "float64, float64, float64, float64, float64, boolean)"]
     out["kick"] = [f"({f8_2}, {f8_2}, {f8_2}, {f8_2}, float64, float64, boolean)"]

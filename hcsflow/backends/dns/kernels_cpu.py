@@ -1,24 +1,26 @@
-"""Fluid kernels on the CPU (numba, parallel over x): fused pull-stream and TRT collision.
+"""Fluid kernels on the CPU (numba, parallel over x): pull-stream and TRT collision in place.
 
-Storage: ``f[q, x, y, z]`` holds the post-collision populations of step ``n``; one call reads them
-from ``f_src`` (pulling ``f_q(x - c_q)``), collides (TRT, :mod:`.lattice`) and writes the
-post-collision populations of step ``n + 1`` into ``f_dst``. Periodic in all three directions.
-Solid nodes (``solid[x, y, z] != 0``) are skipped; their slots of ``f_src`` act as ghost cells
-into which link bounce-back (:mod:`.bounce_back`) writes the reflected populations before the
-stream. The forced variant adds a uniform body force density ``g`` (lattice units, momentum per
-node per step) with Guo's scheme split into TRT parts: ``u = (j + g/2)/rho``, source
-``(1 - lambda_e/2) w_q (9 (c.u)(c.g) - 3 u.g) + (1 - lambda_o/2) 3 w_q c.g``.
+Storage: one population array ``f[slot, x, y, z]``, streamed in place (the AA pattern,
+:mod:`.layout`): a step from the pushed layout collides every node on its own slots, a step
+from the local layout pulls each node's populations from its neighbours, collides and writes
+them back where it read them. Periodic in all three directions. Solid nodes
+(``solid[x, y, z] != 0``) are skipped; the places of their post-collision populations act as
+ghost cells into which link bounce-back (:mod:`.bounce_back`) writes the reflected populations
+before the step. The forced variant adds a uniform body force density ``g`` (lattice units,
+momentum per node per step) with Guo's scheme split into TRT parts: ``u = (j + g/2)/rho``,
+source ``(1 - lambda_e/2) w_q (9 (c.u)(c.g) - 3 u.g) + (1 - lambda_o/2) 3 w_q c.g``.
 With float32 storage the moments are summed in float32 and the collision is evaluated in
 float64 (the constants are float64); with float64 storage everything is float64.
 
 The collision is written once, in plain Python (:func:`collide`: 19 populations in, 19 out),
-and compiled both here and, inside :func:`stream_collide_node`, as a CUDA device function. The
-CPU kernels hand each x plane to a function compiled with ``noalias`` arguments, whose z loop
-LLVM vectorises (4 float64 or 8 float32 nodes per instruction); the CPU population arrays keep
-one halo element at each end of every z row, which the kernel fills with the row's periodic
-neighbour before it streams the row, and are padded in memory (:func:`padded_like`) so that the
-rows of one z loop do not evict each other from the caches. docs/dns.md says what limits the
-kernel. Every kernel is compiled on first use (``cache=True``), not at import.
+and compiled both here and, inside :func:`collide_node_local` and
+:func:`stream_collide_node_in_place`, as a CUDA device function. The CPU kernels hand each x
+plane to a function compiled with ``noalias`` arguments, whose z loop LLVM vectorises (4
+float64 or 8 float32 nodes per instruction); the CPU population arrays keep one halo element at
+each end of every z row, which the streaming step fills with the row's periodic neighbour
+before the row and copies back after it, and are padded in memory (:func:`padded_like`) so that
+the rows of one z loop do not evict each other from the caches. docs/dns.md says what limits
+the kernel. Every kernel is compiled on first use (``cache=True``), not at import.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from numba.core.imputils import impl_ret_borrowed
 from numba.extending import intrinsic
 
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
+from hcsflow.backends.dns.layout import post_slot
 
 W0 = 1.0 / 3.0
 W1 = 1.0 / 18.0
@@ -65,14 +68,15 @@ def collide(f0, f1, f2, f3, f4, f5, f6, f7, f8, f9, f10, f11, f12, f13, f14, f15
     """TRT collision of one node: the 19 pulled populations in, the 19 new ones out (a tuple).
 
     The one definition of the collision, called by the CPU plane kernels here and, through
-    :func:`stream_collide_node`, by the CUDA kernels. Sums and differences of the nine pairs of
-    opposite directions first; from them the moments ``rho = sum_q f_q``, ``j = sum_q f_q c_q``
-    (summed as trees, so that the chains of dependent additions stay short) and the velocity
-    ``u = j/rho`` (with ``forced``: ``u = (j + g/2)/rho``); then :func:`trt_pair` for the nine
-    pairs, and ``f_0`` relaxes at ``lambda_e`` to ``w_0 rho (1 - 1.5 u^2)``. The factors that do
-    not depend on the direction are computed once per node: about 155 floating-point operations
-    per node. ``forced`` is a constant of each kernel, so that the compiler drops the other
-    branch; ``se = 1 - lambda_e/2``, ``so = 1 - lambda_o/2``. Lattice units.
+    :func:`collide_node_local` and :func:`stream_collide_node_in_place`, by the CUDA kernels.
+    Sums and differences of the nine pairs of opposite directions first; from them the moments
+    ``rho = sum_q f_q``, ``j = sum_q f_q c_q`` (summed as trees, so that the chains of dependent
+    additions stay short) and the velocity ``u = j/rho`` (with ``forced``: ``u = (j + g/2)/rho``);
+    then :func:`trt_pair` for the nine pairs, and ``f_0`` relaxes at ``lambda_e`` to
+    ``w_0 rho (1 - 1.5 u^2)``. The factors that do not depend on the direction are computed once
+    per node: about 155 floating-point operations per node. ``forced`` is a constant of each
+    kernel, so that the compiler drops the other branch; ``se = 1 - lambda_e/2``,
+    ``so = 1 - lambda_o/2``. Lattice units.
     """
     s1 = f1 + f2
     d1 = f1 - f2
@@ -141,60 +145,95 @@ def collide(f0, f1, f2, f3, f4, f5, f6, f7, f8, f9, f10, f11, f12, f13, f14, f15
     return (n0, n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13, n14, n15, n16, n17, n18)
 
 
-def stream_collide_node(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
-                        gx, gy, gz, se, so, forced):
-    """Pull-stream and TRT-collide node ``(x, y, z)`` of ``f[q, x, y, z]``; neighbours given.
+def collide_node_local(f, x, y, z, lam_e, lam_o, gx, gy, gz, se, so, forced):
+    """Collide node ``(x, y, z)`` in place, from the pushed into the local layout (:mod:`.layout`).
 
-    Reads ``f_q(x - c_q)`` from ``f_src``, collides (:func:`collide`) and writes the
-    post-collision populations into ``f_dst``. Compiled as a CUDA device function in
-    :mod:`.kernels_cuda` (one thread per node); the CPU kernels do the same per plane
-    (:func:`_plane_body`), so that both run the same :func:`collide`.
+    Reads the node's incoming populations ``f[q, x, y, z]``, collides (:func:`collide`) and
+    writes each new ``f*_q`` into slot ``qbar`` of the same node. Compiled as a CUDA device
+    function in :mod:`.kernels_cuda` (one thread per node); the CPU kernels do the same per x
+    plane (:func:`_local_node`), so that both run the same :func:`collide`.
     """
-    n = collide(f_src[0, x, y, z], f_src[1, xm, y, z], f_src[2, xp, y, z],
-                f_src[3, x, ym, z], f_src[4, x, yp, z], f_src[5, x, y, zm],
-                f_src[6, x, y, zp], f_src[7, xm, ym, z], f_src[8, xp, yp, z],
-                f_src[9, xm, yp, z], f_src[10, xp, ym, z], f_src[11, xm, y, zm],
-                f_src[12, xp, y, zp], f_src[13, xm, y, zp], f_src[14, xp, y, zm],
-                f_src[15, x, ym, zm], f_src[16, x, yp, zp], f_src[17, x, ym, zp],
-                f_src[18, x, yp, zm], lam_e, lam_o, gx, gy, gz, se, so, forced)
-    f_dst[0, x, y, z] = n[0]
-    f_dst[1, x, y, z] = n[1]
-    f_dst[2, x, y, z] = n[2]
-    f_dst[3, x, y, z] = n[3]
-    f_dst[4, x, y, z] = n[4]
-    f_dst[5, x, y, z] = n[5]
-    f_dst[6, x, y, z] = n[6]
-    f_dst[7, x, y, z] = n[7]
-    f_dst[8, x, y, z] = n[8]
-    f_dst[9, x, y, z] = n[9]
-    f_dst[10, x, y, z] = n[10]
-    f_dst[11, x, y, z] = n[11]
-    f_dst[12, x, y, z] = n[12]
-    f_dst[13, x, y, z] = n[13]
-    f_dst[14, x, y, z] = n[14]
-    f_dst[15, x, y, z] = n[15]
-    f_dst[16, x, y, z] = n[16]
-    f_dst[17, x, y, z] = n[17]
-    f_dst[18, x, y, z] = n[18]
+    n = collide(f[0, x, y, z], f[1, x, y, z], f[2, x, y, z], f[3, x, y, z], f[4, x, y, z],
+                f[5, x, y, z], f[6, x, y, z], f[7, x, y, z], f[8, x, y, z], f[9, x, y, z],
+                f[10, x, y, z], f[11, x, y, z], f[12, x, y, z], f[13, x, y, z], f[14, x, y, z],
+                f[15, x, y, z], f[16, x, y, z], f[17, x, y, z], f[18, x, y, z], lam_e, lam_o,
+                gx, gy, gz, se, so, forced)
+    f[0, x, y, z] = n[0]
+    f[2, x, y, z] = n[1]
+    f[1, x, y, z] = n[2]
+    f[4, x, y, z] = n[3]
+    f[3, x, y, z] = n[4]
+    f[6, x, y, z] = n[5]
+    f[5, x, y, z] = n[6]
+    f[8, x, y, z] = n[7]
+    f[7, x, y, z] = n[8]
+    f[10, x, y, z] = n[9]
+    f[9, x, y, z] = n[10]
+    f[12, x, y, z] = n[11]
+    f[11, x, y, z] = n[12]
+    f[14, x, y, z] = n[13]
+    f[13, x, y, z] = n[14]
+    f[16, x, y, z] = n[15]
+    f[15, x, y, z] = n[16]
+    f[18, x, y, z] = n[17]
+    f[17, x, y, z] = n[18]
+
+
+def stream_collide_node_in_place(f, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
+                                 gx, gy, gz, se, so, forced):
+    """Stream and collide node ``(x, y, z)`` in place, from the local into the pushed layout.
+
+    Pulls ``f*_q(x - c_q)`` from slot ``qbar`` of node ``x - c_q`` (neighbours given),
+    collides (:func:`collide`) and writes the new ``f*_q(x)`` into slot ``q`` of node
+    ``x + c_q``: the place it read ``f*_qbar(x + c_q)`` from, so the node touches only its own
+    places (:mod:`.layout`). Compiled as a CUDA device function in :mod:`.kernels_cuda`; the
+    CPU kernels do the same per x plane (:func:`_push_node`).
+    """
+    n = collide(f[0, x, y, z], f[2, xm, y, z], f[1, xp, y, z], f[4, x, ym, z], f[3, x, yp, z],
+                f[6, x, y, zm], f[5, x, y, zp], f[8, xm, ym, z], f[7, xp, yp, z],
+                f[10, xm, yp, z], f[9, xp, ym, z], f[12, xm, y, zm], f[11, xp, y, zp],
+                f[14, xm, y, zp], f[13, xp, y, zm], f[16, x, ym, zm], f[15, x, yp, zp],
+                f[18, x, ym, zp], f[17, x, yp, zm], lam_e, lam_o, gx, gy, gz, se, so, forced)
+    f[0, x, y, z] = n[0]
+    f[1, xp, y, z] = n[1]
+    f[2, xm, y, z] = n[2]
+    f[3, x, yp, z] = n[3]
+    f[4, x, ym, z] = n[4]
+    f[5, x, y, zp] = n[5]
+    f[6, x, y, zm] = n[6]
+    f[7, xp, yp, z] = n[7]
+    f[8, xm, ym, z] = n[8]
+    f[9, xp, ym, z] = n[9]
+    f[10, xm, yp, z] = n[10]
+    f[11, xp, y, zp] = n[11]
+    f[12, xm, y, zm] = n[12]
+    f[13, xp, y, zm] = n[13]
+    f[14, xm, y, zp] = n[14]
+    f[15, x, yp, zp] = n[15]
+    f[16, x, ym, zm] = n[16]
+    f[17, x, yp, zm] = n[17]
+    f[18, x, ym, zp] = n[18]
 
 
 # --- the CPU kernels -----------------------------------------------------------------------
 #
-# Per x plane, one call of a plane function (:func:`_plane_plain` and the others) that gets the
-# 19 source planes it pulls from and the 19 destination planes as separate 2D arrays and is
-# compiled with every array argument marked ``noalias`` (:class:`_NoAliasCompiler`): only then
-# can LLVM vectorise the z loop (without it, it would need a run-time overlap check for each of
-# the 19 x 19 pairs of rows and gives up). The planes are those of the rows with their halo
-# elements (:func:`padded_like`), so that the z loop covers every node of a row, the periodic
-# neighbours included. The node update inside is :func:`collide`.
+# Per x plane, one call of a plane function (:func:`_local_plain` and the others) that gets the
+# 19 planes it reads and writes as separate 2D arrays and is compiled with every array argument
+# marked ``noalias`` (:class:`_NoAliasCompiler`): only then can LLVM vectorise the z loop
+# (without it, it would need a run-time overlap check for each pair of rows and gives up).
+# Each plane is passed once and is both read and written, each node at its own places only
+# (:mod:`.layout`), so no element is touched by two iterations of the loop. The planes are those
+# of the rows with their halo elements (:func:`padded_like`), so that the z loop of the
+# streaming step covers every node of a row, the periodic neighbours included. The node update
+# inside is :func:`collide`.
 
 
 class _NoAliasCompiler(CompilerBase):
     """Numba's nopython pipeline with ``noalias`` on every pointer argument of the function.
 
-    Only for functions whose array arguments never overlap where one of them is written: the
-    plane functions below (destination planes of ``f_dst``, source planes of ``f_src``, which
-    :func:`_check_pair` keeps distinct).
+    Only for functions whose array arguments never overlap: the plane functions below, which
+    get 19 distinct planes of one population array (:func:`_own_planes`,
+    :func:`_neighbour_planes`).
     """
 
     def define_pipelines(self):
@@ -220,30 +259,64 @@ def _as_c(typingctx, arr):
 
 
 @numba.njit(inline="always", cache=True)
-def _planes(f_src, f_dst, x, nx):
-    """The source planes ``f_src[q, x - c_qx]`` and destination planes ``f_dst[q, x]``."""
+def _own_planes(f, x):
+    """The planes ``f[q, x]`` of every slot ``q``: what the local collision reads and writes."""
+    return (_as_c(f[0, x]), _as_c(f[1, x]), _as_c(f[2, x]), _as_c(f[3, x]), _as_c(f[4, x]),
+            _as_c(f[5, x]), _as_c(f[6, x]), _as_c(f[7, x]), _as_c(f[8, x]), _as_c(f[9, x]),
+            _as_c(f[10, x]), _as_c(f[11, x]), _as_c(f[12, x]), _as_c(f[13, x]),
+            _as_c(f[14, x]), _as_c(f[15, x]), _as_c(f[16, x]), _as_c(f[17, x]),
+            _as_c(f[18, x]))
+
+
+@numba.njit(inline="always", cache=True)
+def _neighbour_planes(f, x, nx):
+    """``s[q] = f[qbar, x - c_qx]``: the plane the streaming step of plane ``x`` pulls ``f_q``
+    from, and into which it writes ``f*_qbar``."""
     xp = x + 1 if x + 1 < nx else 0
     xm = x - 1 if x > 0 else nx - 1
-    src = (_as_c(f_src[0, x]), _as_c(f_src[1, xm]), _as_c(f_src[2, xp]), _as_c(f_src[3, x]),
-           _as_c(f_src[4, x]), _as_c(f_src[5, x]), _as_c(f_src[6, x]), _as_c(f_src[7, xm]),
-           _as_c(f_src[8, xp]), _as_c(f_src[9, xm]), _as_c(f_src[10, xp]),
-           _as_c(f_src[11, xm]), _as_c(f_src[12, xp]), _as_c(f_src[13, xm]),
-           _as_c(f_src[14, xp]), _as_c(f_src[15, x]), _as_c(f_src[16, x]), _as_c(f_src[17, x]),
-           _as_c(f_src[18, x]))
-    dst = (_as_c(f_dst[0, x]), _as_c(f_dst[1, x]), _as_c(f_dst[2, x]), _as_c(f_dst[3, x]),
-           _as_c(f_dst[4, x]), _as_c(f_dst[5, x]), _as_c(f_dst[6, x]), _as_c(f_dst[7, x]),
-           _as_c(f_dst[8, x]), _as_c(f_dst[9, x]), _as_c(f_dst[10, x]), _as_c(f_dst[11, x]),
-           _as_c(f_dst[12, x]), _as_c(f_dst[13, x]), _as_c(f_dst[14, x]), _as_c(f_dst[15, x]),
-           _as_c(f_dst[16, x]), _as_c(f_dst[17, x]), _as_c(f_dst[18, x]))
-    return src, dst
+    return (_as_c(f[0, x]), _as_c(f[2, xm]), _as_c(f[1, xp]), _as_c(f[4, x]), _as_c(f[3, x]),
+            _as_c(f[6, x]), _as_c(f[5, x]), _as_c(f[8, xm]), _as_c(f[7, xp]),
+            _as_c(f[10, xm]), _as_c(f[9, xp]), _as_c(f[12, xm]), _as_c(f[11, xp]),
+            _as_c(f[14, xm]), _as_c(f[13, xp]), _as_c(f[16, x]), _as_c(f[15, x]),
+            _as_c(f[18, x]), _as_c(f[17, x]))
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
-def _plane_node(s, d, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced):
-    """Node ``(y, z)`` of one x plane: ``s[q]`` is the plane ``f_src[q, x - c_qx]`` with halos.
+def _local_node(p, y, zz, lam_e, lam_o, gx, gy, gz, se, so, forced):
+    """:func:`collide_node_local` on element ``(y, zz)`` of the planes ``p[q] = f[q, x]``."""
+    n = collide(p[0][y, zz], p[1][y, zz], p[2][y, zz], p[3][y, zz], p[4][y, zz], p[5][y, zz],
+                p[6][y, zz], p[7][y, zz], p[8][y, zz], p[9][y, zz], p[10][y, zz],
+                p[11][y, zz], p[12][y, zz], p[13][y, zz], p[14][y, zz], p[15][y, zz],
+                p[16][y, zz], p[17][y, zz], p[18][y, zz], lam_e, lam_o, gx, gy, gz, se, so,
+                forced)
+    p[0][y, zz] = n[0]
+    p[2][y, zz] = n[1]
+    p[1][y, zz] = n[2]
+    p[4][y, zz] = n[3]
+    p[3][y, zz] = n[4]
+    p[6][y, zz] = n[5]
+    p[5][y, zz] = n[6]
+    p[8][y, zz] = n[7]
+    p[7][y, zz] = n[8]
+    p[10][y, zz] = n[9]
+    p[9][y, zz] = n[10]
+    p[12][y, zz] = n[11]
+    p[11][y, zz] = n[12]
+    p[14][y, zz] = n[13]
+    p[13][y, zz] = n[14]
+    p[16][y, zz] = n[15]
+    p[15][y, zz] = n[16]
+    p[18][y, zz] = n[17]
+    p[17][y, zz] = n[18]
+
+
+@numba.njit(inline="always", cache=True, error_model="numpy")
+def _push_node(s, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced):
+    """:func:`stream_collide_node_in_place` on node ``(y, z)`` of the planes
+    ``s[q] = f[qbar, x - c_qx]`` (:func:`_neighbour_planes`).
 
     ``z`` is the node's index in the row without halo; in the rows with halo it sits at
-    ``z + 1``, its neighbours at ``z`` and ``z + 2``.
+    ``z + 1``, its neighbours at ``z`` and ``z + 2``. ``f*_q`` goes where ``f_qbar`` came from.
     """
     zz = z + 1
     zm = z
@@ -253,110 +326,128 @@ def _plane_node(s, d, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced):
                 s[11][y, zm], s[12][y, zp], s[13][y, zp], s[14][y, zm], s[15][ym, zm],
                 s[16][yp, zp], s[17][ym, zp], s[18][yp, zm], lam_e, lam_o, gx, gy, gz, se, so,
                 forced)
-    d[0][y, zz] = n[0]
-    d[1][y, zz] = n[1]
-    d[2][y, zz] = n[2]
-    d[3][y, zz] = n[3]
-    d[4][y, zz] = n[4]
-    d[5][y, zz] = n[5]
-    d[6][y, zz] = n[6]
-    d[7][y, zz] = n[7]
-    d[8][y, zz] = n[8]
-    d[9][y, zz] = n[9]
-    d[10][y, zz] = n[10]
-    d[11][y, zz] = n[11]
-    d[12][y, zz] = n[12]
-    d[13][y, zz] = n[13]
-    d[14][y, zz] = n[14]
-    d[15][y, zz] = n[15]
-    d[16][y, zz] = n[16]
-    d[17][y, zz] = n[17]
-    d[18][y, zz] = n[18]
-
-
-@numba.njit(inline="always", cache=True)
-def _low_halo(r, y, nz):
-    """Row ``y`` of a plane with halos: the element before the row gets the row's last node."""
-    r[y, 0] = r[y, nz]
-
-
-@numba.njit(inline="always", cache=True)
-def _high_halo(r, y, nz):
-    """Row ``y`` of a plane with halos: the element after the row gets the row's first node."""
-    r[y, nz + 1] = r[y, 1]
+    s[0][y, zz] = n[0]
+    s[2][y, zz] = n[1]
+    s[1][y, zz] = n[2]
+    s[4][yp, zz] = n[3]
+    s[3][ym, zz] = n[4]
+    s[6][y, zp] = n[5]
+    s[5][y, zm] = n[6]
+    s[8][yp, zz] = n[7]
+    s[7][ym, zz] = n[8]
+    s[10][ym, zz] = n[9]
+    s[9][yp, zz] = n[10]
+    s[12][y, zp] = n[11]
+    s[11][y, zm] = n[12]
+    s[14][y, zm] = n[13]
+    s[13][y, zp] = n[14]
+    s[16][yp, zp] = n[15]
+    s[15][ym, zm] = n[16]
+    s[18][yp, zm] = n[17]
+    s[17][ym, zp] = n[18]
 
 
 @numba.njit(inline="always", cache=True)
 def _fill_halos(s, y, ym, yp, nz):
-    """The periodic halo elements of the ten source rows that destination row ``y`` reads at z - 1
-    (``c_qz = +1``: directions 5, 11, 14, 15, 18) or z + 1 (``c_qz = -1``: 6, 12, 13, 16, 17).
+    """Copy into the halos of the ten rows that destination row ``y`` reads at z - 1
+    (``c_qz = +1``: directions 5, 11, 14, 15, 18) or z + 1 (``c_qz = -1``: 6, 12, 13, 16, 17)
+    the row's periodic neighbour (the last node before the row, the first after it).
 
-    Each source row is read by exactly one destination row (row ``y - c_qy`` of plane
-    ``x - c_qx`` by row ``y`` of plane ``x``), so the thread that handles that row is the only
-    one that writes or reads these halos in a sweep.
+    Each of these rows is read and written by exactly one destination row (row ``y - c_qy`` of
+    plane ``x - c_qx`` by row ``y`` of plane ``x``), so the thread that handles that row is the
+    only one that touches these halos in a sweep.
     """
-    _low_halo(s[5], y, nz)
-    _low_halo(s[11], y, nz)
-    _low_halo(s[14], y, nz)
-    _low_halo(s[15], ym, nz)
-    _low_halo(s[18], yp, nz)
-    _high_halo(s[6], y, nz)
-    _high_halo(s[12], y, nz)
-    _high_halo(s[13], y, nz)
-    _high_halo(s[16], yp, nz)
-    _high_halo(s[17], ym, nz)
+    s[5][y, 0] = s[5][y, nz]
+    s[11][y, 0] = s[11][y, nz]
+    s[14][y, 0] = s[14][y, nz]
+    s[15][ym, 0] = s[15][ym, nz]
+    s[18][yp, 0] = s[18][yp, nz]
+    s[6][y, nz + 1] = s[6][y, 1]
+    s[12][y, nz + 1] = s[12][y, 1]
+    s[13][y, nz + 1] = s[13][y, 1]
+    s[16][yp, nz + 1] = s[16][yp, 1]
+    s[17][ym, nz + 1] = s[17][ym, 1]
+
+
+@numba.njit(inline="always", cache=True)
+def _flush_halos(s, y, ym, yp, nz):
+    """After the row: the halos of :func:`_fill_halos`, which the row's end nodes wrote their
+    wrap-around populations into, back into the nodes they stand for."""
+    s[5][y, nz] = s[5][y, 0]
+    s[11][y, nz] = s[11][y, 0]
+    s[14][y, nz] = s[14][y, 0]
+    s[15][ym, nz] = s[15][ym, 0]
+    s[18][yp, nz] = s[18][yp, 0]
+    s[6][y, 1] = s[6][y, nz + 1]
+    s[12][y, 1] = s[12][y, nz + 1]
+    s[13][y, 1] = s[13][y, nz + 1]
+    s[16][yp, 1] = s[16][yp, nz + 1]
+    s[17][ym, 1] = s[17][ym, nz + 1]
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
-def _row(s, d, solid, y, ym, yp, z0, z1, lam_e, lam_o, gx, gy, gz, se, so, masked, forced):
-    """Nodes ``z0 <= z < z1`` of row ``y``: the loop LLVM vectorises."""
-    for z in range(z0, z1):
-        if masked and solid[y, z]:
-            continue
-        _plane_node(s, d, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced)
+def _local_body(p, solid, lam_e, lam_o, gx, gy, gz, masked, forced):
+    """The local collision of one x plane, row by row (the z loop LLVM vectorises)."""
+    se = 1.0 - 0.5 * lam_e
+    so = 1.0 - 0.5 * lam_o
+    ny = p[0].shape[0]
+    nz = p[0].shape[1] - 2
+    for y in range(ny):
+        for z in range(nz):
+            if masked and solid[y, z]:
+                continue
+            _local_node(p, y, z + 1, lam_e, lam_o, gx, gy, gz, se, so, forced)
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
-def _plane_body(s, d, solid, lam_e, lam_o, gx, gy, gz, chunk, masked, forced):
-    """One x plane: per row, the halos, then the nodes in whole ``chunk``s and one last chunk.
+def _push_body(s, solid, lam_e, lam_o, gx, gy, gz, masked, forced):
+    """The streaming step of one x plane: per row, the halos in, the nodes, the halos out.
 
-    The last chunk overlaps the ones before it, so that every node goes through the vectorised
-    loop (a node computed twice gets the same values: ``f_dst`` is not read).
+    Every node exactly once (in place, a node computed twice would collide twice).
     """
     se = 1.0 - 0.5 * lam_e
     so = 1.0 - 0.5 * lam_o
-    ny = d[0].shape[0]
-    nz = d[0].shape[1] - 2
-    whole = nz - nz % chunk if nz >= chunk else nz
+    ny = s[0].shape[0]
+    nz = s[0].shape[1] - 2
     for y in range(ny):
         yp = y + 1 if y + 1 < ny else 0
         ym = y - 1 if y > 0 else ny - 1
         _fill_halos(s, y, ym, yp, nz)
-        _row(s, d, solid, y, ym, yp, 0, whole, lam_e, lam_o, gx, gy, gz, se, so, masked,
-             forced)
-        if whole < nz:
-            _row(s, d, solid, y, ym, yp, nz - chunk, nz, lam_e, lam_o, gx, gy, gz, se, so,
-                 masked, forced)
+        for z in range(nz):
+            if masked and solid[y, z]:
+                continue
+            _push_node(s, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced)
+        _flush_halos(s, y, ym, yp, nz)
 
 
 @numba.njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
-def _plane_plain(s, d, solid, lam_e, lam_o, chunk):
-    _plane_body(s, d, solid, lam_e, lam_o, 0.0, 0.0, 0.0, chunk, False, False)
+def _local_plain(p, solid, lam_e, lam_o, gx, gy, gz):
+    _local_body(p, solid, lam_e, lam_o, 0.0, 0.0, 0.0, False, False)
 
 
 @numba.njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
-def _plane_masked(s, d, solid, lam_e, lam_o, chunk):
-    _plane_body(s, d, solid, lam_e, lam_o, 0.0, 0.0, 0.0, chunk, True, False)
+def _local_masked(p, solid, lam_e, lam_o, gx, gy, gz):
+    _local_body(p, solid, lam_e, lam_o, 0.0, 0.0, 0.0, True, False)
 
 
 @numba.njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
-def _plane_forced(s, d, solid, lam_e, lam_o, gx, gy, gz, chunk):
-    _plane_body(s, d, solid, lam_e, lam_o, gx, gy, gz, chunk, True, True)
+def _local_forced(p, solid, lam_e, lam_o, gx, gy, gz):
+    _local_body(p, solid, lam_e, lam_o, gx, gy, gz, True, True)
 
 
-def _chunk(f: np.ndarray) -> int:
-    """Nodes per vector of 32 bytes (4 in float64, 8 in float32): the z loop's step."""
-    return 32 // f.itemsize
+@numba.njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
+def _push_plain(s, solid, lam_e, lam_o, gx, gy, gz):
+    _push_body(s, solid, lam_e, lam_o, 0.0, 0.0, 0.0, False, False)
+
+
+@numba.njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
+def _push_masked(s, solid, lam_e, lam_o, gx, gy, gz):
+    _push_body(s, solid, lam_e, lam_o, 0.0, 0.0, 0.0, True, False)
+
+
+@numba.njit(cache=True, error_model="numpy", pipeline_class=_NoAliasCompiler)
+def _push_forced(s, solid, lam_e, lam_o, gx, gy, gz):
+    _push_body(s, solid, lam_e, lam_o, gx, gy, gz, True, True)
 
 
 def _rows(f: np.ndarray) -> np.ndarray | None:
@@ -382,64 +473,65 @@ def _rows(f: np.ndarray) -> np.ndarray | None:
                       strides=f.strides)
 
 
-def _check_pair(f_src: np.ndarray, f_dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The plane kernels' contract: two distinct arrays of one shape made by :func:`padded_like`.
+def _check_populations(f: np.ndarray) -> np.ndarray:
+    """The kernels' contract: a ``(19, nx, ny, nz)`` array made by :func:`padded_like`.
 
-    Returns their rows with halos (:func:`_rows`).
+    Returns its rows with halos (:func:`_rows`).
     """
-    if f_src.shape != f_dst.shape or f_src.dtype != f_dst.dtype or f_src.ndim != 4:
-        raise ValueError(f"f_src {f_src.shape} {f_src.dtype} and f_dst {f_dst.shape} "
-                         f"{f_dst.dtype} must be (19, nx, ny, nz) arrays of one dtype")
-    if np.may_share_memory(f_src, f_dst):
-        raise ValueError("f_src and f_dst must be distinct arrays")
-    rows = (_rows(f_src), _rows(f_dst))
-    if rows[0] is None or rows[1] is None:
-        raise ValueError("f_src and f_dst must be population arrays made by "
-                         f"kernels_cpu.padded_like (rows with halos), strides {f_src.strides} "
-                         f"and {f_dst.strides}")
+    if f.ndim != 4 or f.shape[0] != 19:
+        raise ValueError(f"f {f.shape} must be a (19, nx, ny, nz) population array")
+    rows = _rows(f)
+    if rows is None:
+        raise ValueError("f must be a population array made by kernels_cpu.padded_like "
+                         f"(rows with halos), strides {f.strides}")
     return rows
 
 
 @numba.njit(parallel=True, cache=True)
-def _stream_collide(f_src, f_dst, lam_e, lam_o, chunk):
-    for x in prange(f_src.shape[1]):
-        s, d = _planes(f_src, f_dst, x, f_src.shape[1])
-        _plane_plain(s, d, d[0], lam_e, lam_o, chunk)
+def _collide_local(f, lam_e, lam_o, gx, gy, gz, solid, kind):
+    for x in prange(f.shape[1]):
+        p = _own_planes(f, x)
+        if kind == 0:
+            _local_plain(p, solid[0], lam_e, lam_o, gx, gy, gz)
+        elif kind == 1:
+            _local_masked(p, solid[x], lam_e, lam_o, gx, gy, gz)
+        else:
+            _local_forced(p, solid[x], lam_e, lam_o, gx, gy, gz)
 
 
 @numba.njit(parallel=True, cache=True)
-def _stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid, chunk):
-    for x in prange(f_src.shape[1]):
-        s, d = _planes(f_src, f_dst, x, f_src.shape[1])
-        _plane_masked(s, d, solid[x], lam_e, lam_o, chunk)
+def _stream_in_place(f, lam_e, lam_o, gx, gy, gz, solid, kind):
+    for x in prange(f.shape[1]):
+        s = _neighbour_planes(f, x, f.shape[1])
+        if kind == 0:
+            _push_plain(s, solid[0], lam_e, lam_o, gx, gy, gz)
+        elif kind == 1:
+            _push_masked(s, solid[x], lam_e, lam_o, gx, gy, gz)
+        else:
+            _push_forced(s, solid[x], lam_e, lam_o, gx, gy, gz)
 
 
-@numba.njit(parallel=True, cache=True)
-def _stream_collide_forced(f_src, f_dst, lam_e, lam_o, gx, gy, gz, solid, chunk):
-    for x in prange(f_src.shape[1]):
-        s, d = _planes(f_src, f_dst, x, f_src.shape[1])
-        _plane_forced(s, d, solid[x], lam_e, lam_o, gx, gy, gz, chunk)
+def stream_collide(f: np.ndarray, lam_e: float, lam_o: float, pushed: bool,
+                   solid: np.ndarray | None = None,
+                   force: tuple[float, float, float] | None = None) -> None:
+    """One lattice time step of ``f`` in place: pull-stream and TRT collision (AA pattern).
 
-
-def stream_collide(f_src: np.ndarray, f_dst: np.ndarray, lam_e: float, lam_o: float) -> None:
-    """Pull-stream and TRT-collide every node, no force (the fluid-only kernel)."""
-    src, dst = _check_pair(f_src, f_dst)
-    _stream_collide(src, dst, lam_e, lam_o, _chunk(f_src))
-
-
-def stream_collide_masked(f_src: np.ndarray, f_dst: np.ndarray, lam_e: float, lam_o: float,
-                          solid: np.ndarray) -> None:
-    """Pull-stream and TRT-collide the fluid nodes (``solid == 0``), no force."""
-    src, dst = _check_pair(f_src, f_dst)
-    _stream_collide_masked(src, dst, lam_e, lam_o, np.ascontiguousarray(solid), _chunk(f_src))
-
-
-def stream_collide_forced(f_src: np.ndarray, f_dst: np.ndarray, lam_e: float, lam_o: float,
-                          gx: float, gy: float, gz: float, solid: np.ndarray) -> None:
-    """Pull-stream and TRT-collide the fluid nodes with body force density ``(gx, gy, gz)``."""
-    src, dst = _check_pair(f_src, f_dst)
-    _stream_collide_forced(src, dst, lam_e, lam_o, float(gx), float(gy), float(gz),
-                           np.ascontiguousarray(solid), _chunk(f_src))
+    ``pushed`` is the layout ``f`` is in (:mod:`.layout`); after the call it is in the other
+    one. From the pushed layout every node collides on its own slots; from the local layout
+    every node pulls from its neighbours, collides and pushes back. With ``solid`` only the
+    fluid nodes (``solid == 0``) are updated; with ``force`` (lattice units, momentum per node
+    per step) Guo's source is added (a solid mask of zeros is used if none is given).
+    """
+    rows = _check_populations(f)
+    kind = 0 if solid is None and force is None else (1 if force is None else 2)
+    if solid is None:
+        solid = np.zeros((1, 1, 1) if kind == 0 else f.shape[1:], np.uint8)
+    elif solid.shape != f.shape[1:]:
+        raise ValueError(f"solid {solid.shape} must have the shape {f.shape[1:]} of the nodes")
+    g = (0.0, 0.0, 0.0) if force is None else tuple(float(v) for v in force)
+    kernel = _collide_local if pushed else _stream_in_place
+    kernel(rows, float(lam_e), float(lam_o), g[0], g[1], g[2], np.ascontiguousarray(solid),
+           kind)
 
 
 PLANE_PAD_BYTES = 64
@@ -473,7 +565,11 @@ def padded_like(f: np.ndarray) -> np.ndarray:
 
 @numba.njit(parallel=True, cache=True)
 def fill_equilibrium(f, rho, ux, uy, uz):
-    """Set ``f[:, x, y, z] = f^eq(rho, u)`` for uniform ``rho, u`` (lattice units)."""
+    """Set ``f[:, x, y, z] = f^eq(rho, u)`` for uniform ``rho, u`` (lattice units).
+
+    For a uniform state the canonical and the pushed layout (:mod:`.layout`) are the same
+    array, so this is the start of a :class:`.solver.Simulation` in either.
+    """
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     usq = ux * ux + uy * uy + uz * uz
     feq = np.empty(19)
@@ -488,34 +584,39 @@ def fill_equilibrium(f, rho, ux, uy, uz):
 
 
 @numba.njit(parallel=True, cache=True)
-def shift_velocity(f, solid, dux, duy, duz):
+def shift_velocity(f, solid, dux, duy, duz, pushed):
     """Add ``du`` to the velocity of every fluid node, keeping its density.
 
-    ``f_q += 3 w_q rho (c_q . du)`` with ``rho = sum_q f_q`` of the node: the node's mass is
-    unchanged (``sum_q w_q c_q = 0``) and its momentum changes by exactly ``rho du``
-    (``sum_q 3 w_q c_q c_q = I``), so the fluid momentum changes by ``M_fluid du``. Used by the
-    drift removal (the paper's flux renormalisation); lattice units.
+    ``f*_q += 3 w_q rho (c_q . du)`` with ``rho = sum_q f*_q`` of the node (found in ``f``'s
+    layout by :func:`.layout.post_slot`): the node's mass is unchanged (``sum_q w_q c_q = 0``)
+    and its momentum changes by exactly ``rho du`` (``sum_q 3 w_q c_q c_q = I``), so the fluid
+    momentum changes by ``M_fluid du``. Used by the drift removal (the paper's flux
+    renormalisation); lattice units. Each node changes only its own places.
     """
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
-    for x in prange(nx):
+    for xu in prange(nx):
+        x = np.int64(xu)  # a prange index may be unsigned: x + c_q would be a float
         for y in range(ny):
             for z in range(nz):
                 if solid[x, y, z]:
                     continue
                 rho = 0.0
                 for q in range(19):
-                    rho += np.float64(f[q, x, y, z])
+                    sq, sx, sy, sz = post_slot(q, x, y, z, nx, ny, nz, pushed)
+                    rho += np.float64(f[sq, sx, sy, sz])
                 for q in range(1, 19):
                     cu = VELOCITIES[q, 0] * dux + VELOCITIES[q, 1] * duy + VELOCITIES[q, 2] * duz
-                    f[q, x, y, z] += 3.0 * WEIGHTS[q] * rho * cu
+                    sq, sx, sy, sz = post_slot(q, x, y, z, nx, ny, nz, pushed)
+                    f[sq, sx, sy, sz] += 3.0 * WEIGHTS[q] * rho * cu
 
 
 @numba.njit(parallel=True, cache=True)
 def fluid_totals(f, solid, use_mask):
     """Totals over fluid nodes: ``(mass, jx, jy, jz, n_fluid)`` with ``j = sum_q f_q c_q``.
 
-    ``f`` holds post-collision populations, whose moments equal those after streaming (the
-    collision conserves mass and momentum at every node when no force acts).
+    ``f`` holds post-collision populations in the canonical layout (a host copy,
+    :func:`.layout.canonical`), whose moments equal those after streaming (the collision
+    conserves mass and momentum at every node when no force acts).
     Each x plane is summed into its own slot, then the planes in order, so the sums do not
     depend on how the threads shared the planes. A prange scalar reduction here made the
     drift removal, and so a resumed run, differ from an uninterrupted one in the last bits

@@ -1,4 +1,4 @@
-"""Lattice kernels on an NVIDIA GPU (numba.cuda): the pull-stream TRT step of :mod:`.kernels_cpu`.
+"""Lattice kernels on an NVIDIA GPU (numba.cuda): the in-place TRT step of :mod:`.kernels_cpu`.
 
 Also the whole particle coupling on the device (:class:`DeviceParticles`: links and
 bounce-back, lubrication, event-driven collisions, the solid map with refill and covering, drift
@@ -6,9 +6,10 @@ removal), with no copy between host and device in a step; bounce-back, lubricati
 collisions, refill and node momentum run the CPU's per-link, per-pair and per-node functions,
 compiled as device functions.
 One thread per node, ``z`` fastest, so that neighbouring threads read neighbouring addresses of
-``f[q, x, y, z]``. The node update is the CPU one (:func:`.kernels_cpu.stream_collide_node`,
-compiled as a device function: same storage convention, solid nodes skipped, Guo forcing split
-into TRT parts), so that the two paths give the same numbers to round-off; the test suite
+``f[q, x, y, z]``. The node updates are the CPU ones (:func:`.kernels_cpu.collide_node_local`
+and :func:`.kernels_cpu.stream_collide_node_in_place`, compiled as device functions: one array
+streamed in place in the layouts of :mod:`.layout`, solid nodes skipped, Guo forcing split into
+TRT parts), so that the two paths give the same numbers to round-off; the test suite
 checks this in numba's CUDA simulator (``NUMBA_ENABLE_CUDASIM=1``). Kernels compile on first
 launch, not at import.
 Importing this module needs a working ``numba.cuda`` (a GPU with its driver, or the simulator).
@@ -35,8 +36,9 @@ from hcsflow.backends.dns.covering import (
     refill_core,
     surface_velocity_at,
 )
-from hcsflow.backends.dns.kernels_cpu import stream_collide_node
+from hcsflow.backends.dns.kernels_cpu import collide_node_local, stream_collide_node_in_place
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
+from hcsflow.backends.dns.layout import post_slot
 from hcsflow.backends.dns.solid_map import _unflatten, _wrap
 
 THREADS = 128
@@ -54,8 +56,10 @@ def blocks(n: int) -> int:
     return max(1, math.ceil(n / THREADS))
 
 
-_node_cuda = cuda.jit(device=True, inline=True)(stream_collide_node)
-"""The node update of :mod:`.kernels_cpu`, compiled as a device function."""
+_local_cuda = cuda.jit(device=True, inline=True)(collide_node_local)
+"""The local collision of a node (:mod:`.kernels_cpu`), compiled as a device function."""
+_push_cuda = cuda.jit(device=True, inline=True)(stream_collide_node_in_place)
+"""The in-place streaming step of a node (:mod:`.kernels_cpu`), as a device function."""
 
 
 @cuda.jit(device=True, inline=True)
@@ -66,38 +70,45 @@ def _neighbours(x, y, z, nx, ny, nz):
             z - 1 if z > 0 else nz - 1, z + 1 if z + 1 < nz else 0)
 
 
+@cuda.jit(device=True, inline=True)
+def _node_step(f, x, y, z, lam_e, lam_o, gx, gy, gz, se, so, forced, pushed):
+    """One step of node ``(x, y, z)`` in place from the layout ``pushed`` (:mod:`.layout`)."""
+    if pushed:
+        _local_cuda(f, x, y, z, lam_e, lam_o, gx, gy, gz, se, so, forced)
+    else:
+        nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
+        xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
+        _push_cuda(f, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o, gx, gy, gz, se, so, forced)
+
+
 @cuda.jit
-def stream_collide(f_src, f_dst, lam_e, lam_o):
-    """Pull-stream and TRT-collide every node, no force."""
-    nx, ny, nz = f_src.shape[1], f_src.shape[2], f_src.shape[3]
+def stream_collide(f, lam_e, lam_o, pushed):
+    """Stream and TRT-collide every node in place (AA pattern), no force."""
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
     x, y, z = _unflatten(i, ny, nz)
-    xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
-    _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
-               0.0, 0.0, 0.0, 0.0, 0.0, False)
+    _node_step(f, x, y, z, lam_e, lam_o, 0.0, 0.0, 0.0, 0.0, 0.0, False, pushed)
 
 
 @cuda.jit
-def stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid):
-    """Pull-stream and TRT-collide the fluid nodes (``solid == 0``), no force."""
-    nx, ny, nz = f_src.shape[1], f_src.shape[2], f_src.shape[3]
+def stream_collide_masked(f, lam_e, lam_o, solid, pushed):
+    """Stream and TRT-collide the fluid nodes (``solid == 0``) in place, no force."""
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
     x, y, z = _unflatten(i, ny, nz)
     if solid[x, y, z]:
         return
-    xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
-    _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
-               0.0, 0.0, 0.0, 0.0, 0.0, False)
+    _node_step(f, x, y, z, lam_e, lam_o, 0.0, 0.0, 0.0, 0.0, 0.0, False, pushed)
 
 
 @cuda.jit
-def stream_collide_forced(f_src, f_dst, lam_e, lam_o, gx, gy, gz, solid):
-    """Pull-stream and TRT-collide the fluid nodes with body force density ``(gx, gy, gz)``."""
-    nx, ny, nz = f_src.shape[1], f_src.shape[2], f_src.shape[3]
+def stream_collide_forced(f, lam_e, lam_o, gx, gy, gz, solid, pushed):
+    """Stream and TRT-collide the fluid nodes in place with body force density ``g``."""
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     i = cuda.grid(1)
     if i >= nx * ny * nz:
         return
@@ -106,9 +117,7 @@ def stream_collide_forced(f_src, f_dst, lam_e, lam_o, gx, gy, gz, solid):
         return
     se = 1.0 - 0.5 * lam_e
     so = 1.0 - 0.5 * lam_o
-    xm, xp, ym, yp, zm, zp = _neighbours(x, y, z, nx, ny, nz)
-    _node_cuda(f_src, f_dst, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_o,
-               gx, gy, gz, se, so, True)
+    _node_step(f, x, y, z, lam_e, lam_o, gx, gy, gz, se, so, True, pushed)
 
 
 @cuda.jit
@@ -125,8 +134,22 @@ def fill_equilibrium(f, rho, ux, uy, uz):
         f[q, x, y, z] = _W[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
 
 
+@cuda.jit(device=True, inline=True)
+def _shift_node(f, x, y, z, dux, duy, duz, pushed):
+    """Add ``du`` to the velocity of node ``(x, y, z)`` (:func:`.kernels_cpu.shift_velocity`)."""
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
+    rho = 0.0
+    for q in range(19):
+        r, i, j, k = _post_slot_cuda(q, x, y, z, nx, ny, nz, pushed)
+        rho += f[r, i, j, k]
+    for q in range(1, 19):
+        cu = _CX[q] * dux + _CY[q] * duy + _CZ[q] * duz
+        r, i, j, k = _post_slot_cuda(q, x, y, z, nx, ny, nz, pushed)
+        f[r, i, j, k] += 3.0 * _W[q] * rho * cu
+
+
 @cuda.jit
-def shift_velocity(f, solid, dux, duy, duz):
+def shift_velocity(f, solid, dux, duy, duz, pushed):
     """Add ``du`` to the velocity of every fluid node (see :func:`.kernels_cpu.shift_velocity`)."""
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     i = cuda.grid(1)
@@ -135,12 +158,7 @@ def shift_velocity(f, solid, dux, duy, duz):
     x, y, z = _unflatten(i, ny, nz)
     if solid[x, y, z]:
         return
-    rho = 0.0
-    for q in range(19):
-        rho += f[q, x, y, z]
-    for q in range(1, 19):
-        cu = _CX[q] * dux + _CY[q] * duy + _CZ[q] * duz
-        f[q, x, y, z] += 3.0 * _W[q] * rho * cu
+    _shift_node(f, x, y, z, dux, duy, duz, pushed)
 
 
 class CudaOps:
@@ -162,27 +180,29 @@ class CudaOps:
     def to_host(self, arr) -> np.ndarray:
         return arr.copy_to_host()
 
-    def empty_like(self, arr):
-        return cuda.device_array(arr.shape, dtype=arr.dtype)
-
     def fill_equilibrium(self, f, rho: float, u: tuple[float, float, float]) -> None:
         n = f.shape[1] * f.shape[2] * f.shape[3]
         fill_equilibrium[blocks(n), THREADS](f, rho, u[0], u[1], u[2])
 
-    def stream_collide(self, f_src, f_dst, lam_e, lam_o, solid=None, force=None) -> None:
-        n = f_src.shape[1] * f_src.shape[2] * f_src.shape[3]
-        grid = (blocks(n), THREADS)
-        if force is not None:
-            stream_collide_forced[grid](f_src, f_dst, lam_e, lam_o, float(force[0]),
-                                        float(force[1]), float(force[2]), solid)
-        elif solid is not None:
-            stream_collide_masked[grid](f_src, f_dst, lam_e, lam_o, solid)
-        else:
-            stream_collide[grid](f_src, f_dst, lam_e, lam_o)
-
-    def shift_velocity(self, f, solid, du: np.ndarray) -> None:
+    def stream_collide(self, f, lam_e, lam_o, pushed: bool, solid=None, force=None) -> None:
+        """One step of ``f`` in place from the layout ``pushed`` (:mod:`.layout`)."""
         n = f.shape[1] * f.shape[2] * f.shape[3]
-        shift_velocity[blocks(n), THREADS](f, solid, float(du[0]), float(du[1]), float(du[2]))
+        grid = (blocks(n), THREADS)
+        pushed = bool(pushed)
+        if force is not None:
+            if solid is None:
+                solid = cuda.to_device(np.zeros(f.shape[1:], np.uint8))
+            stream_collide_forced[grid](f, lam_e, lam_o, float(force[0]), float(force[1]),
+                                        float(force[2]), solid, pushed)
+        elif solid is not None:
+            stream_collide_masked[grid](f, lam_e, lam_o, solid, pushed)
+        else:
+            stream_collide[grid](f, lam_e, lam_o, pushed)
+
+    def shift_velocity(self, f, solid, du: np.ndarray, pushed: bool) -> None:
+        n = f.shape[1] * f.shape[2] * f.shape[3]
+        shift_velocity[blocks(n), THREADS](f, solid, float(du[0]), float(du[1]), float(du[2]),
+                                           bool(pushed))
 
     def synchronize(self) -> None:
         cuda.synchronize()
@@ -206,6 +226,7 @@ _contact_time_cuda = cuda.jit(device=True)(pair_contact_time.py_func)
 _collide_pair_cuda = cuda.jit(device=True)(collide_pair.py_func)
 _refill_core_cuda = cuda.jit(device=True)(refill_core.py_func)
 _momentum_core_cuda = cuda.jit(device=True)(momentum_core.py_func)
+_post_slot_cuda = cuda.jit(device=True, inline=True)(post_slot.py_func)
 _surface_velocity_cuda = cuda.jit(device=True)(surface_velocity_at.py_func)
 
 COLLISION_THREADS = 8 if numba.config.ENABLE_CUDASIM else 128
@@ -289,7 +310,7 @@ def _block_sum3_into(buf, tid, x, y, z, out, p):
 
 
 @cuda.jit
-def sphere_links(f, owner, pos, vel, omg, m, shell2, galilean, force, torque):
+def sphere_links(f, owner, pos, vel, omg, m, shell2, galilean, pushed, force, torque):
     """Bounce-back along every link of sphere ``p = blockIdx`` and its force and torque.
 
     A link joins a fluid node (``owner == -1``) within ``sqrt(shell2)`` of the centre of sphere
@@ -335,7 +356,7 @@ def sphere_links(f, owner, pos, vel, omg, m, shell2, galilean, force, torque):
             ux = vx + wy * rz - wz * ry
             uy = vy + wz * rx - wx * rz
             uz = vz + wx * ry - wy * rx
-            fx, fy, fz = _bounce_core_cuda(f, a, b, c, q, ux, uy, uz, galilean)
+            fx, fy, fz = _bounce_core_cuda(f, a, b, c, q, ux, uy, uz, galilean, pushed)
             sfx += fx
             sfy += fy
             sfz += fz
@@ -530,7 +551,7 @@ def mark_pending(solid, uncov, pos, m):
 
 
 @cuda.jit
-def refill_uncovered(f, solid, uncov, pos, vel, omg, m, given):
+def refill_uncovered(f, solid, uncov, pos, vel, omg, m, pushed, given):
     """Refill the nodes uncovered by sphere ``p = blockIdx`` (:func:`.covering.refill`);
     ``given[p]`` is their momentum (fixed-order block sum), which the sphere gives."""
     nx, ny, nz = solid.shape[0], solid.shape[1], solid.shape[2]
@@ -549,8 +570,8 @@ def refill_uncovered(f, solid, uncov, pos, vel, omg, m, given):
         if uncov[a, b, c] != p + 1:
             continue
         ux, uy, uz = _surface_velocity_cuda(pos, vel, omg, p, a, b, c, nx, ny, nz)
-        _refill_core_cuda(f, solid, a, b, c, ux, uy, uz)
-        mx, my, mz = _momentum_core_cuda(f, a, b, c)
+        _refill_core_cuda(f, solid, a, b, c, ux, uy, uz, pushed)
+        mx, my, mz = _momentum_core_cuda(f, a, b, c, pushed)
         sx_ += mx
         sy_ += my
         sz_ += mz
@@ -558,7 +579,7 @@ def refill_uncovered(f, solid, uncov, pos, vel, omg, m, given):
 
 
 @cuda.jit
-def take_covered(f, solid, uncov, cov, pos, m, taken):
+def take_covered(f, solid, uncov, cov, pos, m, pushed, taken):
     """For sphere ``p = blockIdx``: its pending nodes become fluid, ``taken[p]`` is the momentum
     of the nodes it covered (after the refill, as on the CPU); the marks are cleared."""
     nx, ny, nz = solid.shape[0], solid.shape[1], solid.shape[2]
@@ -579,7 +600,7 @@ def take_covered(f, solid, uncov, cov, pos, m, taken):
                 solid[a, b, c] = 0
             uncov[a, b, c] = 0
         if cov[a, b, c] == p + 1:
-            mx, my, mz = _momentum_core_cuda(f, a, b, c)
+            mx, my, mz = _momentum_core_cuda(f, a, b, c, pushed)
             sx_ += mx
             sy_ += my
             sz_ += mz
@@ -598,8 +619,9 @@ def kick_impulse(vel, given, taken, mass):
 
 
 @cuda.jit
-def fluid_row_totals(f, solid, rows):
-    """``rows[r] = (mass, jx, jy, jz)`` of the fluid nodes of row ``r = x ny + y``."""
+def fluid_row_totals(f, solid, pushed, rows):
+    """``rows[r] = (mass, jx, jy, jz)`` of the fluid nodes of row ``r = x ny + y`` (``f`` in the
+    layout ``pushed``; summed over ``z``, then ``q``, as on the CPU in either layout)."""
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     r = cuda.grid(1)
     if r >= nx * ny:
@@ -614,7 +636,8 @@ def fluid_row_totals(f, solid, rows):
         if solid[x, y, z]:
             continue
         for q in range(19):
-            v = float64(f[q, x, y, z])
+            s, i, j, k = _post_slot_cuda(q, x, y, z, nx, ny, nz, pushed)
+            v = float64(f[s, i, j, k])
             mass += v
             jx += v * _CX[q]
             jy += v * _CY[q]
@@ -689,7 +712,7 @@ def remove_mean_velocity(vel, shift):
 
 
 @cuda.jit
-def shift_velocity_dev(f, solid, shift):
+def shift_velocity_dev(f, solid, shift, pushed):
     """:func:`shift_velocity` with ``du = shift[0:3]`` read on the device."""
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     i = cuda.grid(1)
@@ -698,15 +721,7 @@ def shift_velocity_dev(f, solid, shift):
     x, y, z = _unflatten(i, ny, nz)
     if solid[x, y, z]:
         return
-    dux = shift[0]
-    duy = shift[1]
-    duz = shift[2]
-    rho = 0.0
-    for q in range(19):
-        rho += f[q, x, y, z]
-    for q in range(1, 19):
-        cu = _CX[q] * dux + _CY[q] * duy + _CZ[q] * duz
-        f[q, x, y, z] += 3.0 * _W[q] * rho * cu
+    _shift_node(f, x, y, z, shift[0], shift[1], shift[2], pushed)
 
 
 DRIFT_LOG_ROWS = 256
@@ -790,8 +805,8 @@ class DeviceParticles:
         m, shell2, _, _ = _link_box(sim.radius, self.shape)
         sphere_links[self.n_p, BOX_THREADS](sim.f, arr["owner"], arr["positions"],
                                             arr["velocities"], arr["omegas"], m, shell2,
-                                            sim.galilean, arr["hydro_force"],
-                                            arr["hydro_torque"])
+                                            sim.galilean, bool(sim.pushed),
+                                            arr["hydro_force"], arr["hydro_torque"])
 
     def move(self, sim) -> None:
         """Forces, collisions and the solid map after the fluid step (the particle half)."""
@@ -816,10 +831,11 @@ class DeviceParticles:
         claim[items, THREADS](owner, self.claims, pos, m, r2)
         cover[items, THREADS](owner, solid, self.claims, self.cov, pos, m)
         mark_pending[items, THREADS](solid, self.uncov, pos, m)
+        pushed = bool(sim.pushed)
         refill_uncovered[self.n_p, BOX_THREADS](sim.f, solid, self.uncov, pos, vel, omg, m,
-                                                self.given)
+                                                pushed, self.given)
         take_covered[self.n_p, BOX_THREADS](sim.f, solid, self.uncov, self.cov, pos, m,
-                                            self.taken)
+                                            pushed, self.taken)
         kick_impulse[grid, THREADS](vel, self.given, self.taken, sim.mass)
 
     def remove_drift(self, sim) -> None:
@@ -829,7 +845,8 @@ class DeviceParticles:
             self.log_rows = 0
         arr = self.arrays
         nx, ny, nz = self.shape
-        fluid_row_totals[blocks(nx * ny), THREADS](sim.f, arr["solid_host"], self.rows)
+        fluid_row_totals[blocks(nx * ny), THREADS](sim.f, arr["solid_host"], bool(sim.pushed),
+                                                   self.rows)
         plane_totals[blocks(nx), THREADS](self.rows, ny, self.planes)
         move = self.n_p > 0 and not sim.fixed
         drift_amounts[1, 1](self.planes, arr["velocities"], self.n_p, sim.mass, move,
@@ -838,4 +855,5 @@ class DeviceParticles:
         self.log_rows += 1
         if move:
             remove_mean_velocity[blocks(self.n_p), THREADS](arr["velocities"], self.shift)
-        shift_velocity_dev[blocks(nx * ny * nz), THREADS](sim.f, arr["solid_host"], self.shift)
+        shift_velocity_dev[blocks(nx * ny * nz), THREADS](sim.f, arr["solid_host"], self.shift,
+                                                          bool(sim.pushed))

@@ -14,11 +14,12 @@ Units and scales (the case is fixed by ``phi, e, Re_T0, rho*, L*``; see the phys
   (0.51, 2) is what we call stable and is reported (:data:`.lattice.TAU_STABLE`).
 * Spheres: ``rho_s = rho* rho_f``, mass ``m = rho_s pi d^3/6``, moment of inertia ``m d^2/10``.
 
-One time step (arrays hold post-collision populations at fluid nodes):
+One time step (one array holds the post-collision populations, in one of the two layouts of
+:mod:`.layout`, which alternate from step to step; host copies are canonical):
 
 1. links of every sphere from the current solid map; bounce-back writes ghost slots and gives
    the hydrodynamic force and torque (:mod:`.bounce_back`);
-2. fused pull-stream + TRT collision of the fluid nodes;
+2. fused pull-stream + TRT collision of the fluid nodes, in place;
 3. sphere velocities ``V += (F_hyd + F_lub + F_ext)/m``, spins ``Omega += T/I``;
 4. ballistic motion over the step with hard-sphere collisions (restitution ``e``);
 5. the solid map follows the spheres: uncovered nodes are refilled, covered nodes hand over
@@ -41,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from hcsflow.backends.dns import bounce_back, contacts, covering, lattice, solid_map
+from hcsflow.backends.dns import bounce_back, contacts, covering, lattice, layout, solid_map
 
 DEFAULT_VELOCITY_SCALE = 0.03
 """Default ``sqrt(T0)`` in lattice units (particle Mach number ``3 u0 = 0.09``)."""
@@ -190,42 +191,37 @@ class CpuOps:
 
         kernels_cpu.fill_equilibrium(f, rho, u[0], u[1], u[2])
 
-    def stream_collide(self, f_src, f_dst, lam_e, lam_o, solid=None, force=None) -> None:
+    def stream_collide(self, f, lam_e, lam_o, pushed: bool, solid=None, force=None) -> None:
+        """One step of ``f`` in place from the layout ``pushed`` (:mod:`.layout`)."""
         from hcsflow.backends.dns import kernels_cpu
 
-        if force is not None:
-            kernels_cpu.stream_collide_forced(f_src, f_dst, lam_e, lam_o, float(force[0]),
-                                              float(force[1]), float(force[2]), solid)
-        elif solid is not None:
-            kernels_cpu.stream_collide_masked(f_src, f_dst, lam_e, lam_o, solid)
-        else:
-            kernels_cpu.stream_collide(f_src, f_dst, lam_e, lam_o)
+        kernels_cpu.stream_collide(f, lam_e, lam_o, pushed, solid=solid, force=force)
 
-    def apply_links(self, f, nodes, dirs, u_b, galilean: float) -> np.ndarray:
+    def apply_links(self, f, nodes, dirs, u_b, galilean: float, pushed: bool) -> np.ndarray:
         out = np.zeros((nodes.shape[0], 3))
         if nodes.shape[0]:
-            bounce_back.apply_links(f, nodes, dirs, u_b, float(galilean), out)
+            bounce_back.apply_links(f, nodes, dirs, u_b, float(galilean), pushed, out)
         return out
 
     def update_solid(self, solid, uncovered, covered) -> None:
         """Nothing to do: :func:`.solid_map.update_owner` updated the host mask, which is this."""
 
-    def refill(self, f, solid, nodes_p, u_nodes) -> np.ndarray:
+    def refill(self, f, solid, nodes_p, u_nodes, pushed: bool) -> np.ndarray:
         out = np.zeros((nodes_p.shape[0], 3))
         if nodes_p.shape[0]:
-            covering.refill(f, solid, nodes_p, u_nodes, out)
+            covering.refill(f, solid, nodes_p, u_nodes, pushed, out)
         return out
 
-    def node_momentum(self, f, nodes_p) -> np.ndarray:
+    def node_momentum(self, f, nodes_p, pushed: bool) -> np.ndarray:
         out = np.zeros((nodes_p.shape[0], 3))
         if nodes_p.shape[0]:
-            covering.node_momentum(f, nodes_p, out)
+            covering.node_momentum(f, nodes_p, pushed, out)
         return out
 
-    def shift_velocity(self, f, solid, du: np.ndarray) -> None:
+    def shift_velocity(self, f, solid, du: np.ndarray, pushed: bool) -> None:
         from hcsflow.backends.dns import kernels_cpu
 
-        kernels_cpu.shift_velocity(f, solid, float(du[0]), float(du[1]), float(du[2]))
+        kernels_cpu.shift_velocity(f, solid, float(du[0]), float(du[1]), float(du[2]), pushed)
 
     def synchronize(self) -> None:
         """CPU kernels are synchronous."""
@@ -372,10 +368,11 @@ class Simulation:
         self.solid_host = (self.owner >= 0).astype(np.uint8)
         f0 = np.empty((19, *self.shape), dtype=self.dtype)
         self.f = self.ops.to_device(f0)
+        # every slot defined (those of solid nodes that no link writes too), so populations()
+        # and checkpoints are, and equal on every device
         self.ops.fill_equilibrium(self.f, 1.0, (0.0, 0.0, 0.0))
-        # a copy, not empty memory: the slots of solid nodes that no link writes are then
-        # defined (and equal on every device), so populations() and checkpoints are too
-        self.f_tmp = self.ops.to_device(self.ops.to_host(self.f))
+        self.pushed = True
+        """The layout :attr:`f` is in (:mod:`.layout`): pushed at the start, then alternating."""
         self.step_count = 0
         self.n_collisions = 0
         self.hydro_force = np.zeros((n_p, 3))
@@ -403,8 +400,8 @@ class Simulation:
         return self._solid_host if self._dev is None else self._dev.solid
 
     def populations(self) -> np.ndarray:
-        """Host copy of the post-collision populations ``f[q, x, y, z]``."""
-        return self.ops.to_host(self.f)
+        """Host copy of the post-collision populations ``f[q, x, y, z]`` (canonical layout)."""
+        return layout.canonical(self.ops.to_host(self.f), self.pushed)
 
     def fluid_totals(self) -> tuple[float, np.ndarray]:
         """Fluid mass and momentum ``sum_fluid sum_q f_q c_q`` (lattice units)."""
@@ -438,7 +435,7 @@ class Simulation:
         mass, j = self.fluid_totals()
         removed_f = j.copy()
         if mass > 0.0:
-            self.ops.shift_velocity(self.f, self.solid, -j / mass)
+            self.ops.shift_velocity(self.f, self.solid, -j / mass, self.pushed)
         self.removed_momentum += removed_p + removed_f
         self.drift_log.append((self.step_count, float(np.linalg.norm(removed_p)),
                                float(np.linalg.norm(removed_f))))
@@ -462,9 +459,9 @@ class Simulation:
         if self._dev is not None:  # everything on the GPU, no copies
             if n_p:
                 self._dev.links(self)
-            ops.stream_collide(self.f, self.f_tmp, self.lam_e, self.lam_o,
+            ops.stream_collide(self.f, self.lam_e, self.lam_o, self.pushed,
                                solid=self.solid if n_p else None, force=self.fluid_force)
-            self.f, self.f_tmp = self.f_tmp, self.f
+            self.pushed = not self.pushed
             self.step_count += 1
             if n_p and not self.fixed:
                 self._dev.move(self)
@@ -474,12 +471,12 @@ class Simulation:
                 self._links = bounce_back.build_links(
                     self.owner, self.positions, self.velocities, self.omegas, self.radius)
             nodes, dirs, part, u_b, r_b = self._links
-            link_force = ops.apply_links(self.f, nodes, dirs, u_b, self.galilean)
+            link_force = ops.apply_links(self.f, nodes, dirs, u_b, self.galilean, self.pushed)
             self.hydro_force, self.hydro_torque = bounce_back.sum_link_forces(
                 link_force, r_b, part, n_p)
-        ops.stream_collide(self.f, self.f_tmp, self.lam_e, self.lam_o,
+        ops.stream_collide(self.f, self.lam_e, self.lam_o, self.pushed,
                            solid=self.solid if n_p else None, force=self.fluid_force)
-        self.f, self.f_tmp = self.f_tmp, self.f
+        self.pushed = not self.pushed
         self.step_count += 1
         if not n_p or self.fixed:
             return
@@ -500,10 +497,10 @@ class Simulation:
         if uncovered.shape[0]:
             u_nodes = covering.surface_velocity(self.positions, self.velocities, self.omegas,
                                                  uncovered, self.shape)
-            given = ops.refill(self.f, self.solid, uncovered, u_nodes)
+            given = ops.refill(self.f, self.solid, uncovered, u_nodes, self.pushed)
             np.add.at(impulse, uncovered[:, 3], -given)
         if covered.shape[0]:
-            taken = ops.node_momentum(self.f, covered)
+            taken = ops.node_momentum(self.f, covered, self.pushed)
             np.add.at(impulse, covered[:, 3], taken)
         self.velocities += impulse / self.mass
 
@@ -549,5 +546,6 @@ class Simulation:
         self.owner = owner
         self.solid_host = (owner >= 0).astype(np.uint8)
         self._links = None
-        self.f = self.ops.to_device(f)
-        self.f_tmp = self.ops.to_device(f)
+        # canonical on disk; the run goes on from the pushed layout (a permutation: bit for bit)
+        self.f = self.ops.to_device(layout.from_canonical(f))
+        self.pushed = True

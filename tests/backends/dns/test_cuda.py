@@ -21,19 +21,22 @@ CUDA_SCRIPT = textwrap.dedent("""
     solid = (rng.random(shape) < 0.2).astype(np.uint8)
     le, lo = relaxation_rates(0.12)
     out = {}
-    for name, extra_cpu in (("plain", ()), ("masked", (solid,)),
-                            ("forced", (1e-3, -2e-3, 4e-4, solid))):
-        src, cpu = CpuOps().to_device(f), CpuOps().to_device(f)  # padded, as the kernels need
-        getattr(kernels_cpu, "stream_collide" + ("" if name == "plain" else "_" + name))(
-            src, cpu, le, lo, *extra_cpu)
-        cpu = np.array(cpu)
-        d_src = cuda.to_device(f)
-        d_dst = cuda.to_device(f.copy())
+    force = (1e-3, -2e-3, 4e-4)
+    for name, extra_cpu, solid_cpu, force_cpu in (
+            ("plain", (), None, None), ("masked", (solid,), solid, None),
+            ("forced", (*force, solid), solid, force)):
+        cpu = CpuOps().to_device(f)  # padded, as the kernels need
+        d_f = cuda.to_device(f)
         extra = tuple(cuda.to_device(a) if isinstance(a, np.ndarray) else a for a in extra_cpu)
         kern = getattr(kernels_cuda, "stream_collide" + ("" if name == "plain" else "_" + name))
-        kern[kernels_cuda.blocks(f[0].size), kernels_cuda.THREADS](d_src, d_dst, le, lo, *extra)
-        out[name] = float(np.abs(d_dst.copy_to_host() - cpu).max())
-        out["changed_" + name] = float(np.abs(cpu - f).max())
+        for pushed in (True, False):  # one step from each layout
+            before = np.array(cpu)
+            kernels_cpu.stream_collide(cpu, le, lo, pushed, solid=solid_cpu, force=force_cpu)
+            kern[kernels_cuda.blocks(f[0].size), kernels_cuda.THREADS](d_f, le, lo, *extra,
+                                                                        pushed)
+            tag = name + ("_from_pushed" if pushed else "_from_local")
+            out[tag] = float(np.abs(d_f.copy_to_host() - np.array(cpu)).max())
+            out["changed_" + tag] = float(np.abs(np.array(cpu) - before).max())
     sims = {}
     for device in ("cpu", "cuda"):  # the CUDA step runs on the device (DeviceParticles)
         s = Simulation((9, 9, 9), [[4.2, 4.6, 3.9]], [[0.02, -0.01, 0.015]], radius=2.5,
@@ -47,7 +50,7 @@ CUDA_SCRIPT = textwrap.dedent("""
     before = sims["cpu"].populations()
     shifted = {}
     for device, s in sims.items():
-        s.ops.shift_velocity(s.f, s.solid, np.array([1e-3, -2e-3, 5e-4]))
+        s.ops.shift_velocity(s.f, s.solid, np.array([1e-3, -2e-3, 5e-4]), s.pushed)
         shifted[device] = s.populations()
     out["shift_f"] = float(np.abs(shifted["cpu"] - shifted["cuda"]).max())
     out["changed_shift"] = float(np.abs(shifted["cpu"] - before).max())

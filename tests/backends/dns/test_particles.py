@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from hcsflow.backends.dns import bounce_back, contacts, kernels_cpu, solid_map
+from hcsflow.backends.dns import bounce_back, contacts, kernels_cpu, layout, solid_map
 from hcsflow.backends.dns.lattice import VELOCITIES, relaxation_rates
 from hcsflow.backends.dns.solver import Simulation
 
@@ -34,12 +34,13 @@ def test_poiseuille_exact_with_magic_parameter():
     lam_e, lam_o = relaxation_rates(nu)
     f = kernels_cpu.padded_like(np.empty((19, nx, ny, nz)))
     kernels_cpu.fill_equilibrium(f, 1.0, 0.0, 0.0, 0.0)
-    tmp = kernels_cpu.padded_like(f)
+    pushed = True
     for _ in range(int(15 * (nz - 2) ** 2 / nu)):
-        bounce_back.apply_links(f, nodes, dirs, u_b, 0.0, link_force)
-        kernels_cpu.stream_collide_forced(f, tmp, lam_e, lam_o, gx, 0.0, 0.0, solid)
-        f, tmp = tmp, f
+        bounce_back.apply_links(f, nodes, dirs, u_b, 0.0, pushed, link_force)
+        kernels_cpu.stream_collide(f, lam_e, lam_o, pushed, solid=solid, force=(gx, 0.0, 0.0))
+        pushed = not pushed
     z = np.arange(1, nz - 1)
+    f = layout.canonical(f, pushed)
     u = np.einsum("qxyz,q->z", f, VELOCITIES[:, 0])[1:-1] / (nx * ny) - 0.5 * gx
     exact = gx / (2 * nu) * (z - 0.5) * (nz - 1.5 - z)
     assert np.abs(u / exact - 1).max() < 1e-8
