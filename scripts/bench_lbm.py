@@ -8,8 +8,9 @@ of arrays and ``zyxf`` = array of structures, each with arrays allocated in the 
 expects; field size fixed at code generation or left generic), the best lbmpy configuration and
 hcsflow's ratio to it. Every kernel's time is the best of ``--repeats`` runs of ``--steps``
 steps. Memory bandwidth: stream-like copy and triad loops (numba, the same thread count) on
-arrays of 256 MiB (main memory) and on arrays of the float64 kernel's footprint (two float64
-population arrays, measured once per thread count and used for both precisions); each kernel's
+arrays of 256 MiB (main memory) and on arrays of the float64 kernel's footprint (together one
+float64 population array, as hcsflow streams in place; measured once per thread count and used
+for both precisions; lbmpy's two arrays are twice that); each kernel's
 effective bandwidth (304 and 152 bytes per node update) is given as a fraction of both. Then
 the full DNS step with particles at ``--phi`` (cost of the coupling).
 Usage: ``python scripts/bench_lbm.py [--size 64] [--steps 20] [--threads 1 2]``.
@@ -143,7 +144,7 @@ def main() -> None:
     }
     for threads in args.threads:
         numba.set_num_threads(threads)
-        footprint = 2 * 19 * args.size**3 * 8
+        footprint = 19 * args.size**3 * 8  # one float64 population array (streamed in place)
         bw = {"main_memory": bandwidth(1 << 28), "kernel_footprint": bandwidth(footprint // 2)}
         for dtype in ("float64", "float32"):
             ours = fluid_mlups(args.size, dtype, steps=args.steps, repeats=args.repeats)

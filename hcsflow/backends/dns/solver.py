@@ -401,7 +401,9 @@ class Simulation:
 
     def populations(self) -> np.ndarray:
         """Host copy of the post-collision populations ``f[q, x, y, z]`` (canonical layout)."""
-        return layout.canonical(self.ops.to_host(self.f), self.pushed)
+        # on the CPU straight from the array (canonical() makes the one copy)
+        host = self.f if self.ops.name == "cpu" else self.ops.to_host(self.f)
+        return layout.canonical(host, self.pushed)
 
     def fluid_totals(self) -> tuple[float, np.ndarray]:
         """Fluid mass and momentum ``sum_fluid sum_q f_q c_q`` (lattice units)."""
