@@ -75,3 +75,23 @@ def test_command_line_prints_and_gives_json(repo, python, tmp_path):
     assert text.returncode == 0, text.stderr
     assert "total" in text.stdout and "GPU" in text.stdout
     assert "fig1_dns_phi01 on cpu instead" in text.stdout
+
+
+@pytest.mark.parametrize("box_length, n_spheres, seconds_per_step", [(8, 196, 0.01165),
+                                                                     (20, 3056, 1.19)])
+def test_cpu_dns_estimate_reproduces_the_coupled_steps_it_was_fitted_to(box_length, n_spheres,
+                                                                         seconds_per_step):
+    # BENCHMARKS.md, DNS lattice kernel: full coupled step at phi 0.2, 8 nodes per d, float64,
+    # two threads: 22.5 MLUPS at 64^3 (196 spheres) and 3.4 MLUPS at 160^3 (3056 spheres); the
+    # estimate (fluid sweep plus a N + b N^2 for the particles) within 10% of both.
+    from hcsflow.backends.dns.backend import _START_SECONDS, BACKEND
+    from hcsflow.backends.dns.settings import DNSSettings
+    from hcsflow.case import RunCase
+    from hcsflow.placement import n_particles
+
+    settings = DNSSettings(resolution=8, device="cpu")
+    case = RunCase(phi=0.2, restitution=0.9, re_t0=5.0, box_length=box_length, t_end=1.0)
+    assert n_particles(0.2, box_length) == n_spheres
+    steps = case.t_end * settings.resolution / settings.velocity_scale
+    per_step = (BACKEND.estimate(case, settings).seconds - _START_SECONDS) / steps
+    assert per_step == pytest.approx(seconds_per_step, rel=0.1)

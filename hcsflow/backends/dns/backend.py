@@ -19,13 +19,19 @@ from hcsflow.config import ConfigError
 from hcsflow.criteria.rules import RatioCriterion
 from hcsflow.snapshot import final_state_path
 
-#: Node updates per second of the full coupled step per CPU thread (measured on this
-#: project's 2-core machines with the vectorised fluid kernel, phi 0.2, 8 nodes per d, two
-#: threads: 1.2e7 per thread at 64^3 and 4.2e6 at 128^3, where the particle coupling costs ten
-#: fluid steps; BENCHMARKS.md) and on a GPU (a guess until ``scripts/gpu_check.sh`` has measured
-#: one; the coupled CUDA step makes no host-device copies, so it should run near the fluid
-#: kernel's rate), and the start of a run (kernels from numba's cache).
-_NODE_UPDATES_PER_S = {"cpu": 5e6, "cuda": 2e8}
+#: Lattice node updates per second of the fluid kernel per thread: on the CPU the in-place
+#: float64 kernel from main memory on this project's 2-core machines (155 MLUPS on two threads
+#: at 160^3, BENCHMARKS.md); on a GPU a guess until ``scripts/gpu_check.sh`` has measured one
+#: (the coupled CUDA step makes no host-device copies, so it should run near this rate).
+_NODE_UPDATES_PER_S = {"cpu": 7.5e7, "cuda": 2e8}
+
+#: The particle side of a CPU step (links, bounce-back, lubrication, collisions, solid map) in
+#: seconds per step on two threads, ``a N + b N^2`` for N spheres: fitted to the coupled steps
+#: of BENCHMARKS.md at phi 0.2 and 8 nodes per d (196 spheres: 10.8 ms, 3056: 1.16 s beyond
+#: the fluid sweep). The N^2 part is the pair searches. Other resolutions and volume fractions
+#: are not calibrated (more nodes per d means more links per sphere).
+_PARTICLE_SECONDS = (3.3e-5, 1.14e-7)
+
 _START_SECONDS = 3.0
 
 
@@ -76,12 +82,16 @@ class DnsBackend:
         rate = _NODE_UPDATES_PER_S[settings.device] * threads
         outputs = case.t_end / settings.output_interval + 1
         n = n_particles(case.phi, case.box_length)
+        per_step = nodes / rate
+        if settings.device == "cpu":
+            per_step += _PARTICLE_SECONDS[0] * n + _PARTICLE_SECONDS[1] * n * n
         return Estimate(
-            seconds=_START_SECONDS + nodes * steps / rate,
+            seconds=_START_SECONDS + steps * per_step,
             mem_mb=int(300 + nodes * 19 * 8 * 2.5 / 1e6), threads=threads,
             gpus=1 if settings.device == "cuda" else 0,
             disk_mb=(outputs * 2e3 + n * 100) / 1e6 + 0.1, work_mb=nodes * 19 * 8 * 1.2 / 1e6,
-            note=f"{nodes:.3g} nodes x {steps:.3g} steps at {rate:.2g} node updates/s, "
+            note=f"{nodes:.3g} nodes and {n} spheres x {steps:.3g} steps at "
+                 f"{per_step:.3g} s per step ({rate:.2g} fluid node updates/s), "
                  f"+ {_START_SECONDS:g} s")
 
     def add_run_options(self, parser: argparse.ArgumentParser) -> tuple[str, ...]:
