@@ -151,7 +151,7 @@ def collide_node_local(f, x, y, z, lam_e, lam_o, gx, gy, gz, se, so, forced):
     Reads the node's incoming populations ``f[q, x, y, z]``, collides (:func:`collide`) and
     writes each new ``f*_q`` into slot ``qbar`` of the same node. Compiled as a CUDA device
     function in :mod:`.kernels_cuda` (one thread per node); the CPU kernels do the same per x
-    plane (:func:`_local_node`), so that both run the same :func:`collide`.
+    plane (:func:`_plane_node`), so that both run the same :func:`collide`.
     """
     n = collide(f[0, x, y, z], f[1, x, y, z], f[2, x, y, z], f[3, x, y, z], f[4, x, y, z],
                 f[5, x, y, z], f[6, x, y, z], f[7, x, y, z], f[8, x, y, z], f[9, x, y, z],
@@ -187,7 +187,7 @@ def stream_collide_node_in_place(f, x, y, z, xm, xp, ym, yp, zm, zp, lam_e, lam_
     collides (:func:`collide`) and writes the new ``f*_q(x)`` into slot ``q`` of node
     ``x + c_q``: the place it read ``f*_qbar(x + c_q)`` from, so the node touches only its own
     places (:mod:`.layout`). Compiled as a CUDA device function in :mod:`.kernels_cuda`; the
-    CPU kernels do the same per x plane (:func:`_push_node`).
+    CPU kernels do the same per x plane (:func:`_plane_node`).
     """
     n = collide(f[0, x, y, z], f[2, xm, y, z], f[1, xp, y, z], f[4, x, ym, z], f[3, x, yp, z],
                 f[6, x, y, zm], f[5, x, y, zp], f[8, xm, ym, z], f[7, xp, yp, z],
@@ -282,45 +282,17 @@ def _neighbour_planes(f, x, nx):
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
-def _local_node(p, y, zz, lam_e, lam_o, gx, gy, gz, se, so, forced):
-    """:func:`collide_node_local` on element ``(y, zz)`` of the planes ``p[q] = f[q, x]``."""
-    n = collide(p[0][y, zz], p[1][y, zz], p[2][y, zz], p[3][y, zz], p[4][y, zz], p[5][y, zz],
-                p[6][y, zz], p[7][y, zz], p[8][y, zz], p[9][y, zz], p[10][y, zz],
-                p[11][y, zz], p[12][y, zz], p[13][y, zz], p[14][y, zz], p[15][y, zz],
-                p[16][y, zz], p[17][y, zz], p[18][y, zz], lam_e, lam_o, gx, gy, gz, se, so,
-                forced)
-    p[0][y, zz] = n[0]
-    p[2][y, zz] = n[1]
-    p[1][y, zz] = n[2]
-    p[4][y, zz] = n[3]
-    p[3][y, zz] = n[4]
-    p[6][y, zz] = n[5]
-    p[5][y, zz] = n[6]
-    p[8][y, zz] = n[7]
-    p[7][y, zz] = n[8]
-    p[10][y, zz] = n[9]
-    p[9][y, zz] = n[10]
-    p[12][y, zz] = n[11]
-    p[11][y, zz] = n[12]
-    p[14][y, zz] = n[13]
-    p[13][y, zz] = n[14]
-    p[16][y, zz] = n[15]
-    p[15][y, zz] = n[16]
-    p[18][y, zz] = n[17]
-    p[17][y, zz] = n[18]
+def _plane_node(s, y, ym, yp, zz, zm, zp, lam_e, lam_o, gx, gy, gz, se, so, forced):
+    """One node of an x plane in place: reads ``f_q`` from plane ``s[q]`` at row ``y - c_qy``
+    and element ``zz - c_qz`` (rows ``ym``, ``y``, ``yp``; elements ``zm``, ``zz``, ``zp``),
+    collides, and writes ``f*_q`` where ``f_qbar`` came from.
 
-
-@numba.njit(inline="always", cache=True, error_model="numpy")
-def _push_node(s, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced):
-    """:func:`stream_collide_node_in_place` on node ``(y, z)`` of the planes
-    ``s[q] = f[qbar, x - c_qx]`` (:func:`_neighbour_planes`).
-
-    ``z`` is the node's index in the row without halo; in the rows with halo it sits at
-    ``z + 1``, its neighbours at ``z`` and ``z + 2``. ``f*_q`` goes where ``f_qbar`` came from.
+    With the planes of :func:`_neighbour_planes` (``s[q] = f[qbar, x - c_qx]``) and the
+    neighbours of the node this is :func:`stream_collide_node_in_place`; with the node's own
+    planes (:func:`_own_planes`) and every neighbour the node itself it is
+    :func:`collide_node_local`. Elements are those of the rows with halos (the node ``z`` of
+    a row sits at ``z + 1``).
     """
-    zz = z + 1
-    zm = z
-    zp = z + 2
     n = collide(s[0][y, zz], s[1][y, zz], s[2][y, zz], s[3][ym, zz], s[4][yp, zz], s[5][y, zm],
                 s[6][y, zp], s[7][ym, zz], s[8][yp, zz], s[9][yp, zz], s[10][ym, zz],
                 s[11][y, zm], s[12][y, zp], s[13][y, zp], s[14][y, zm], s[15][ym, zm],
@@ -396,7 +368,8 @@ def _local_body(p, solid, lam_e, lam_o, gx, gy, gz, masked, forced):
         for z in range(nz):
             if masked and solid[y, z]:
                 continue
-            _local_node(p, y, z + 1, lam_e, lam_o, gx, gy, gz, se, so, forced)
+            _plane_node(p, y, y, y, z + 1, z + 1, z + 1, lam_e, lam_o, gx, gy, gz, se, so,
+                        forced)
 
 
 @numba.njit(inline="always", cache=True, error_model="numpy")
@@ -416,7 +389,8 @@ def _push_body(s, solid, lam_e, lam_o, gx, gy, gz, masked, forced):
         for z in range(nz):
             if masked and solid[y, z]:
                 continue
-            _push_node(s, y, ym, yp, z, lam_e, lam_o, gx, gy, gz, se, so, forced)
+            _plane_node(s, y, ym, yp, z + 1, z, z + 2, lam_e, lam_o, gx, gy, gz, se, so,
+                        forced)
         _flush_halos(s, y, ym, yp, nz)
 
 
