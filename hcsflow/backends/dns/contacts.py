@@ -60,24 +60,101 @@ def lubrication_pair(positions, velocities, i, j, radius, mu, h_cut, eps, bx, by
 
 
 @numba.njit(cache=True)
+def near_pairs(positions, cutoff, box):
+    """The pairs ``(i, j)``, ``i < j``, closer than ``cutoff`` (minimum image), as an
+    ``(M, 2)`` int64 array in the order of ``(i, j)``.
+
+    A cell list with cells of at least ``cutoff`` (27 neighbour cells per sphere), so the cost
+    grows with the number of spheres, not its square; with fewer than three cells along an
+    axis, every pair is tested. Positions may lie slightly outside the box (periodic).
+    """
+    n = positions.shape[0]
+    c2 = cutoff * cutoff
+    nc = np.ones(3, np.int64)
+    for a in range(3):
+        if cutoff > 0.0:
+            nc[a] = max(1, int(box[a] // cutoff))
+    if nc.min() < 3:
+        count = 0
+        for i in range(n):
+            for j in range(i + 1, n):
+                if _distance2(positions, i, j, box) < c2:
+                    count += 1
+        pairs = np.empty((count, 2), np.int64)
+        count = 0
+        for i in range(n):
+            for j in range(i + 1, n):
+                if _distance2(positions, i, j, box) < c2:
+                    pairs[count, 0] = i
+                    pairs[count, 1] = j
+                    count += 1
+        return pairs
+    cell = np.empty((n, 3), np.int64)
+    head = np.full(nc[0] * nc[1] * nc[2], -1, np.int64)
+    nxt = np.empty(n, np.int64)
+    for i in range(n):
+        for a in range(3):
+            cell[i, a] = int(math.floor(positions[i, a] / (box[a] / nc[a]))) % nc[a]
+        k = (cell[i, 0] * nc[1] + cell[i, 1]) * nc[2] + cell[i, 2]
+        nxt[i] = head[k]
+        head[k] = i
+    keys = np.empty(16 * n + 16, np.int64)
+    count = 0
+    for i in range(n):
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                for dz in range(-1, 2):
+                    k = ((((cell[i, 0] + dx) % nc[0]) * nc[1] + (cell[i, 1] + dy) % nc[1])
+                         * nc[2] + (cell[i, 2] + dz) % nc[2])
+                    j = head[k]
+                    while j >= 0:
+                        if j > i and _distance2(positions, i, j, box) < c2:
+                            if count == keys.shape[0]:
+                                grown = np.empty(2 * count, np.int64)
+                                grown[:count] = keys
+                                keys = grown
+                            keys[count] = i * n + j
+                            count += 1
+                        j = nxt[j]
+    keys = np.sort(keys[:count])
+    pairs = np.empty((count, 2), np.int64)
+    for p in range(count):
+        pairs[p, 0] = keys[p] // n
+        pairs[p, 1] = keys[p] % n
+    return pairs
+
+
+@numba.njit(cache=True, inline="always")
+def _distance2(positions, i, j, box):
+    """Squared minimum-image distance of spheres ``i`` and ``j``."""
+    rx = _wrap(positions[i, 0] - positions[j, 0], box[0])
+    ry = _wrap(positions[i, 1] - positions[j, 1], box[1])
+    rz = _wrap(positions[i, 2] - positions[j, 2], box[2])
+    return rx * rx + ry * ry + rz * rz
+
+
+@numba.njit(cache=True)
 def lubrication_forces(positions, velocities, radius, mu, h_cut, eps, box):
     """Normal lubrication force on every sphere, (N, 3) (pair sum, zero total).
 
     ``F_i = -(3 pi mu a^2/2) (1/max(h, eps) - 1/h_cut) ((V_i - V_j).n) n`` for ``h < h_cut``
-    (:func:`lubrication_pair`).
+    (:func:`lubrication_pair`), summed over the pairs within the cut-off (:func:`near_pairs`,
+    with a margin for round-off) in the order of ``(i, j)``: the same sums as over all pairs.
     """
     n = positions.shape[0]
     force = np.zeros((n, 3))
-    for i in range(n):
-        for j in range(i + 1, n):
-            fx, fy, fz = lubrication_pair(positions, velocities, i, j, radius, mu, h_cut, eps,
-                                          box[0], box[1], box[2])
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            force[j, 2] -= fz
+    pairs = near_pairs(positions, (2.0 * radius + h_cut) * (1.0 + 1e-9) + 1e-9, box)
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        fx, fy, fz = lubrication_pair(positions, velocities, i, j, radius, mu, h_cut, eps,
+                                      box[0], box[1], box[2])
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+        force[j, 0] -= fx
+        force[j, 1] -= fy
+        force[j, 2] -= fz
     return force
 
 
@@ -129,35 +206,41 @@ def collide_pair(positions, velocities, i, j, restitution, bx, by, bz):
 
 
 @numba.njit(cache=True)
-def _earliest_contact(positions, velocities, sigma, box, horizon):
-    """Earliest contact time ``t >= 0`` of an approaching pair and the pair; ``inf`` if none.
+def _reach(velocities, sigma, horizon):
+    """Centre distance beyond which no pair can touch within ``horizon``, and the largest speed.
 
-    Pairs whose x separation exceeds ``sigma`` plus twice the largest speed times ``horizon``
-    (with a safety margin) cannot touch before ``horizon`` and are skipped: the result is the
-    same whenever the earliest contact is before ``horizon``, and ``t > horizon`` otherwise.
-    Ties go to the first pair in the order ``(i, j)``, ``i < j``.
+    ``sigma`` plus twice the largest speed times ``horizon``, with a safety margin: as long as
+    no sphere gets faster, a pair farther apart than this has a contact time above ``horizon``.
     """
-    n = positions.shape[0]
+    v2_max = 0.0
+    for i in range(velocities.shape[0]):
+        v2_max = max(v2_max, velocities[i, 0] ** 2 + velocities[i, 1] ** 2
+                     + velocities[i, 2] ** 2)
+    v_max = math.sqrt(v2_max)
+    return (sigma + 2.0 * v_max * horizon) * (1.0 + 1e-6) + 1e-6, v_max
+
+
+@numba.njit(cache=True)
+def _earliest_contact(positions, velocities, pairs, s2, box):
+    """Earliest contact time ``t >= 0`` among the candidate ``pairs`` and the pair; ``inf`` if
+    none. Ties go to the first pair in the order ``(i, j)`` (the order of ``pairs``)."""
     t_min = np.inf
     pi = -1
     pj = -1
-    s2 = sigma * sigma
-    v2_max = 0.0
-    for i in range(n):
-        v2_max = max(v2_max, velocities[i, 0] ** 2 + velocities[i, 1] ** 2
-                     + velocities[i, 2] ** 2)
-    reach = (sigma + 2.0 * math.sqrt(v2_max) * horizon) * (1.0 + 1e-6) + 1e-6
-    for i in range(n):
-        for j in range(i + 1, n):
-            rx = _wrap(positions[i, 0] - positions[j, 0], box[0])
-            if abs(rx) >= reach:
-                continue
-            t = pair_contact_time(positions, velocities, i, j, s2, box[0], box[1], box[2])
-            if t < t_min:
-                t_min = t
-                pi = i
-                pj = j
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        t = pair_contact_time(positions, velocities, i, j, s2, box[0], box[1], box[2])
+        if t < t_min:
+            t_min = t
+            pi = i
+            pj = j
     return t_min, pi, pj
+
+
+@numba.njit(cache=True)
+def _speed_above(velocities, i, v_lim):
+    return velocities[i, 0] ** 2 + velocities[i, 1] ** 2 + velocities[i, 2] ** 2 > v_lim * v_lim
 
 
 @numba.njit(cache=True)
@@ -166,15 +249,22 @@ def advance_collisions(positions, velocities, dt, sigma, restitution, box):
 
     Event-driven within the step: find the earliest contact, move everyone to it, apply the
     restitution rule (:func:`collide_pair`), repeat. Positions are wrapped into the box.
-    Returns the number of collisions; raises when more than ``MAX_EVENTS_PER_PARTICLE * N``
-    occur in one step (inelastic collapse).
+    The contacts are looked for among the pairs that can touch within the step
+    (:func:`_reach`, :func:`near_pairs`), found once per step and again only when a collision
+    makes a sphere faster than every sphere was; the earliest contact among all pairs is
+    always among them, so the result is that of a search over all pairs, at a cost that grows
+    with the number of spheres. Returns the number of collisions; raises when more than
+    ``MAX_EVENTS_PER_PARTICLE * N`` occur in one step (inelastic collapse).
     """
     n = positions.shape[0]
     remaining = dt
     events = 0
     max_events = MAX_EVENTS_PER_PARTICLE * max(n, 1)
+    s2 = sigma * sigma
+    reach, v_lim = _reach(velocities, sigma, remaining)
+    pairs = near_pairs(positions, reach, box)
     while True:
-        t, i, j = _earliest_contact(positions, velocities, sigma, box, remaining)
+        t, i, j = _earliest_contact(positions, velocities, pairs, s2, box)
         if t > remaining:
             t = remaining
             i = -1
@@ -188,6 +278,9 @@ def advance_collisions(positions, velocities, dt, sigma, restitution, box):
         events += 1
         if events > max_events:
             raise RuntimeError("too many collisions in one time step (inelastic collapse)")
+        if _speed_above(velocities, i, v_lim) or _speed_above(velocities, j, v_lim):
+            reach, v_lim = _reach(velocities, sigma, remaining)
+            pairs = near_pairs(positions, reach, box)
     for p in range(n):
         for a in range(3):
             positions[p, a] -= box[a] * math.floor(positions[p, a] / box[a])

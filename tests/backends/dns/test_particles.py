@@ -105,3 +105,82 @@ def test_refill_and_covering_follow_the_sphere():
     fluid = sim.solid_host == 0
     assert np.isfinite(f[:, fluid]).all()
     assert f[:, fluid].sum(0).min() > 0.9
+
+
+def _all_pairs_collisions(pos, vel, dt, sigma, restitution, box):
+    """The event-driven step with every pair searched at every event (the specification of
+    :func:`contacts.advance_collisions`, which searches only the pairs that can touch)."""
+    remaining, events, n = dt, 0, pos.shape[0]
+    while True:
+        t_min, pi, pj = math.inf, -1, -1
+        for i in range(n):
+            for j in range(i + 1, n):
+                t = contacts.pair_contact_time(pos, vel, i, j, sigma * sigma, *box)
+                if t < t_min:
+                    t_min, pi, pj = t, i, j
+        if t_min > remaining:
+            t_min, pi = remaining, -1
+        pos += vel * t_min
+        remaining -= t_min
+        if pi < 0:
+            break
+        contacts.collide_pair(pos, vel, pi, pj, restitution, *box)
+        events += 1
+    pos -= box * np.floor(pos / box)
+    return events
+
+
+def _crowded(n, box_side, sigma, seed):
+    """``n`` non-overlapping spheres of diameter ``sigma`` at random in a cubic box."""
+    rng = np.random.default_rng(seed)
+    box = np.full(3, float(box_side))
+    pos = np.empty((0, 3))
+    while pos.shape[0] < n:
+        x = rng.random(3) * box
+        r = pos - x
+        r -= box * np.round(r / box)
+        if not pos.shape[0] or (r * r).sum(1).min() > (1.05 * sigma) ** 2:
+            pos = np.vstack([pos, x])
+    return pos, rng.standard_normal((n, 3)), box
+
+
+@pytest.mark.parametrize("n, box_side, dt", [(120, 40.0, 3.0), (12, 14.0, 1.0), (30, 60.0, 8.0)],
+                         ids=["cells", "few-cells", "dilute"])
+def test_collisions_over_near_pairs_equal_an_all_pairs_search_bit_for_bit(n, box_side, dt):
+    # Many events per step (dt several collision times), inelastic so that speeds change;
+    # "few-cells" has fewer than three cells per axis (the all-pairs branch of near_pairs).
+    pos, vel, box = _crowded(n, box_side, 4.0, 5)
+    ref_pos, ref_vel = pos.copy(), vel.copy()
+    events = ref_events = 0
+    for _ in range(6):
+        events += contacts.advance_collisions(pos, vel, dt, 4.0, 0.8, box)
+        ref_events += _all_pairs_collisions(ref_pos, ref_vel, dt, 4.0, 0.8, box)
+    assert ref_events >= 8 and events == ref_events
+    assert np.array_equal(pos, ref_pos) and np.array_equal(vel, ref_vel)
+
+
+@pytest.mark.parametrize("box_side", [30.0, 9.0], ids=["cells", "few-cells"])
+def test_near_pairs_are_every_pair_within_the_cutoff_in_order(box_side):
+    pos, _, box = _crowded(80, box_side, 1.0, 7)
+    pos[:5] += box  # outside the box: periodic images
+    pos[5:10] -= 0.5 * box
+    cutoff = 4.0
+    expected = [(i, j) for i in range(80) for j in range(i + 1, 80)
+                if contacts._distance2(pos, i, j, box) < cutoff**2]
+    got = contacts.near_pairs(pos, cutoff, box)
+    assert got.dtype == np.int64 and len(expected) > 20
+    assert [tuple(p) for p in got] == expected
+
+
+def test_lubrication_over_near_pairs_equals_the_all_pairs_sum_bit_for_bit():
+    pos, vel, box = _crowded(150, 30.0, 4.0, 9)
+    radius, mu, h_cut, eps = 2.0, 0.1, 1.5, 0.05
+    got = contacts.lubrication_forces(pos, vel, radius, mu, h_cut, eps, box)
+    ref = np.zeros_like(got)
+    for i in range(150):
+        for j in range(i + 1, 150):
+            f = np.array(contacts.lubrication_pair(pos, vel, i, j, radius, mu, h_cut, eps, *box))
+            ref[i] += f
+            ref[j] -= f
+    assert np.abs(ref).max() > 0
+    assert np.array_equal(got, ref)
