@@ -77,13 +77,14 @@ def test_command_line_prints_and_gives_json(repo, python, tmp_path):
     assert "fig1_dns_phi01 on cpu instead" in text.stdout
 
 
-@pytest.mark.parametrize("box_length, n_spheres, seconds_per_step", [(8, 196, 0.01165),
-                                                                     (20, 3056, 1.19)])
-def test_cpu_dns_estimate_reproduces_the_coupled_steps_it_was_fitted_to(box_length, n_spheres,
-                                                                         seconds_per_step):
+@pytest.mark.parametrize("box_length, n_spheres, seconds_per_step, rel",
+                         [(20, 3056, 0.326, 0.1), (8, 196, 0.0124, 1.0)])
+def test_cpu_dns_estimate_follows_the_measured_coupled_steps(box_length, n_spheres,
+                                                             seconds_per_step, rel):
     # BENCHMARKS.md, DNS lattice kernel: full coupled step at phi 0.2, 8 nodes per d, float64,
-    # two threads: 22.5 MLUPS at 64^3 (196 spheres) and 3.4 MLUPS at 160^3 (3056 spheres); the
-    # estimate (fluid sweep plus a N + b N^2 for the particles) within 10% of both.
+    # two threads: 0.326 s at 160^3 (3056 spheres, populations in main memory, as in the
+    # paper's boxes): within 10%; 12.4 ms at 64^3 (196 spheres, in the L3 cache, where the
+    # particle side is faster per sphere): not below it, and within a factor 2.
     from hcsflow.backends.dns.backend import _START_SECONDS, BACKEND
     from hcsflow.backends.dns.settings import DNSSettings
     from hcsflow.case import RunCase
@@ -94,4 +95,4 @@ def test_cpu_dns_estimate_reproduces_the_coupled_steps_it_was_fitted_to(box_leng
     assert n_particles(0.2, box_length) == n_spheres
     steps = case.t_end * settings.resolution / settings.velocity_scale
     per_step = (BACKEND.estimate(case, settings).seconds - _START_SECONDS) / steps
-    assert per_step == pytest.approx(seconds_per_step, rel=0.1)
+    assert seconds_per_step <= per_step * (1 + 0.1) and per_step <= seconds_per_step * (1 + rel)

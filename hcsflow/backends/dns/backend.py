@@ -26,11 +26,12 @@ from hcsflow.snapshot import final_state_path
 _NODE_UPDATES_PER_S = {"cpu": 7.5e7, "cuda": 2e8}
 
 #: The particle side of a CPU step (links, bounce-back, lubrication, collisions, solid map) in
-#: seconds per step on two threads, ``a N + b N^2`` for N spheres: fitted to the coupled steps
-#: of BENCHMARKS.md at phi 0.2 and 8 nodes per d (196 spheres: 10.8 ms, 3056: 1.16 s beyond
-#: the fluid sweep). The N^2 part is the pair searches. Other resolutions and volume fractions
-#: are not calibrated (more nodes per d means more links per sphere).
-_PARTICLE_SECONDS = (3.3e-5, 1.14e-7)
+#: seconds per sphere and step on two threads at 8 nodes per d: 98 us at 160^3 (3056 spheres,
+#: populations in main memory, as in any box of the paper's sizes) and 58 us at 64^3 (196
+#: spheres, in the L3 cache), phi 0.2 (BENCHMARKS.md). Its links grow with the sphere's
+#: surface in nodes, so the estimate scales it with ``(resolution / 8)^2`` (geometry, not
+#: measured at other resolutions).
+_SECONDS_PER_SPHERE = 1.0e-4
 
 _START_SECONDS = 3.0
 
@@ -84,7 +85,7 @@ class DnsBackend:
         n = n_particles(case.phi, case.box_length)
         per_step = nodes / rate
         if settings.device == "cpu":
-            per_step += _PARTICLE_SECONDS[0] * n + _PARTICLE_SECONDS[1] * n * n
+            per_step += _SECONDS_PER_SPHERE * n * (settings.resolution / 8.0) ** 2
         return Estimate(
             seconds=_START_SECONDS + steps * per_step,
             mem_mb=int(300 + nodes * 19 * 8 * 2.5 / 1e6), threads=threads,
