@@ -293,7 +293,7 @@ def bounce_core(f, a, b, c, q, ux, uy, uz, galilean, pushed):
     return cx * tot - dif * ux, cy * tot - dif * uy, cz * tot - dif * uz
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _bounce(f, nodes, dirs, u_b, galilean, pushed, link_force, s):
     """Bounce-back and force of link ``s`` (see :func:`apply_links`)."""
     fx, fy, fz = bounce_core(f, nodes[s, 0], nodes[s, 1], nodes[s, 2], dirs[s],

@@ -96,7 +96,7 @@ def momentum_core(f, a, b, c, pushed):
     return mx, my, mz
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _refill_node(f, solid, nodes_p, u_nodes, pushed, s):
     """Refill node ``s`` of ``nodes_p`` (see :func:`refill`; its momentum is then read back by
     :func:`_node_momentum`, storage rounding included)."""
@@ -135,7 +135,7 @@ def refill(f, solid, nodes_p, u_nodes, pushed, momentum):
             solid[a, b, c] = 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _node_momentum(f, nodes_p, pushed, momentum, s):
     """``momentum[s] = sum_q f*_q c_q`` at node ``s`` of ``nodes_p``."""
     mx, my, mz = momentum_core(f, nodes_p[s, 0], nodes_p[s, 1], nodes_p[s, 2], pushed)
