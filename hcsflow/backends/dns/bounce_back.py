@@ -273,7 +273,8 @@ def bounce_core(f, a, b, c, q, ux, uy, uz, galilean, pushed):
     """Bounce back the link from fluid node ``(a, b, c)`` along ``c_q`` off a wall moving at
     ``u_b = (ux, uy, uz)``; returns the link's force ``(fx, fy, fz)`` on the sphere.
 
-    The one definition of a link's physics: the CPU's :func:`apply_links` and the CUDA path's
+    The one definition of a link's physics: the CPU's :func:`sphere_forces` (and
+    :func:`apply_links`, for links given with their wall velocities) and the CUDA path's
     per-sphere kernel (:mod:`.kernels_cuda`) both call it. Reads ``f*_q(x)`` and writes the
     ghost ``f*_qbar(x + c_q)`` of the solid node, both where ``f``'s layout keeps them
     (:func:`.layout.post_slot`, ``pushed``); lattice units, momentum per step.
@@ -321,23 +322,18 @@ def apply_links(f, nodes, dirs, u_b, galilean, pushed, link_force):
             _bounce(f, nodes, dirs, u_b, galilean, pushed, link_force, s)
 
 
-@numba.njit(cache=True)
-def sum_link_forces(link_force, r_b, part, n_particles):
-    """Per-sphere force and torque ``(F, T)``, each (N, 3), from the link forces.
-
-    Adds the links in list order; over a run of links of one sphere (:func:`build_links`
-    groups them so) the running sums stay in registers, which gives the same sums.
-    """
-    force = np.zeros((n_particles, 3))
-    torque = np.zeros((n_particles, 3))
-    n_links = part.shape[0]
-    s = 0
-    while s < n_links:
-        p = part[s]
-        sfx, sfy, sfz = force[p, 0], force[p, 1], force[p, 2]
-        stx, sty, stz = torque[p, 0], torque[p, 1], torque[p, 2]
-        while s < n_links and part[s] == p:
-            fx, fy, fz = link_force[s, 0], link_force[s, 1], link_force[s, 2]
+@numba.njit(parallel=True, cache=True)
+def _sphere_forces(f, nodes, dirs, u_b, r_b, starts, galilean, pushed, force, torque):
+    for p in prange(starts.shape[0] - 1):
+        sfx = 0.0
+        sfy = 0.0
+        sfz = 0.0
+        stx = 0.0
+        sty = 0.0
+        stz = 0.0
+        for s in range(starts[p], starts[p + 1]):
+            fx, fy, fz = bounce_core(f, nodes[s, 0], nodes[s, 1], nodes[s, 2], dirs[s],
+                                     u_b[s, 0], u_b[s, 1], u_b[s, 2], galilean, pushed)
             rx, ry, rz = r_b[s, 0], r_b[s, 1], r_b[s, 2]
             sfx += fx
             sfy += fy
@@ -345,7 +341,25 @@ def sum_link_forces(link_force, r_b, part, n_particles):
             stx += ry * fz - rz * fy
             sty += rz * fx - rx * fz
             stz += rx * fy - ry * fx
-            s += 1
         force[p, 0], force[p, 1], force[p, 2] = sfx, sfy, sfz
         torque[p, 0], torque[p, 1], torque[p, 2] = stx, sty, stz
+
+
+def sphere_forces(f, links, n_particles: int, galilean: float, pushed: bool):
+    """Bounce back along every link of :func:`build_links` and sum the force and torque on
+    each sphere: ``(F, T)``, each ``(N, 3)``.
+
+    The spheres run in parallel, each over its own links in list order, so the sums are those
+    of adding the link forces ``c_q (f_q* + f_qbar) - galilean u_b (f_q* - f_qbar)`` and their
+    torques ``r_b x F`` one after the other (lattice units, momentum per step); links never
+    write a place another link reads (:func:`apply_links`). ``f`` holds post-collision
+    populations in the layout ``pushed`` (:mod:`.layout`).
+    """
+    nodes, dirs, part, u_b, r_b = links
+    starts = np.searchsorted(part, np.arange(n_particles + 1)).astype(np.int64)
+    force = np.zeros((n_particles, 3))
+    torque = np.zeros((n_particles, 3))
+    if part.shape[0]:
+        _sphere_forces(f, nodes, dirs, u_b, r_b, starts, float(galilean), bool(pushed), force,
+                       torque)
     return force, torque

@@ -197,11 +197,9 @@ class CpuOps:
 
         kernels_cpu.stream_collide(f, lam_e, lam_o, pushed, solid=solid, force=force)
 
-    def apply_links(self, f, nodes, dirs, u_b, galilean: float, pushed: bool) -> np.ndarray:
-        out = np.zeros((nodes.shape[0], 3))
-        if nodes.shape[0]:
-            bounce_back.apply_links(f, nodes, dirs, u_b, float(galilean), pushed, out)
-        return out
+    def sphere_forces(self, f, links, n_particles: int, galilean: float, pushed: bool):
+        """Bounce-back on every link and the force and torque on each sphere."""
+        return bounce_back.sphere_forces(f, links, n_particles, galilean, pushed)
 
     def update_solid(self, solid, uncovered, covered) -> None:
         """Nothing to do: :func:`.solid_map.update_owner` updated the host mask, which is this."""
@@ -472,10 +470,8 @@ class Simulation:
             if self._links is None or not self.fixed:
                 self._links = bounce_back.build_links(
                     self.owner, self.positions, self.velocities, self.omegas, self.radius)
-            nodes, dirs, part, u_b, r_b = self._links
-            link_force = ops.apply_links(self.f, nodes, dirs, u_b, self.galilean, self.pushed)
-            self.hydro_force, self.hydro_torque = bounce_back.sum_link_forces(
-                link_force, r_b, part, n_p)
+            self.hydro_force, self.hydro_torque = ops.sphere_forces(
+                self.f, self._links, n_p, self.galilean, self.pushed)
         ops.stream_collide(self.f, self.lam_e, self.lam_o, self.pushed,
                            solid=self.solid if n_p else None, force=self.fluid_force)
         self.pushed = not self.pushed
