@@ -126,34 +126,12 @@ def _link_candidates(owner, p, centre, m, shell2, cand_node, cand_mask):
 
 
 @numba.njit(cache=True)
-def _half_offsets(index, c, n):
-    """``out[t, d + 1] = _wrap(index[t + 1] + d/2 - c, n)``, ``d = -1, 0, 1``: link midpoints."""
-    size = index.shape[0] - 2
-    out = np.empty((size, 3))
-    for t in range(size):
-        i = index[t + 1]
-        for d in range(-1, 2):
-            out[t, d + 1] = _wrap(i + 0.5 * d - c, n)
-    return out
-
-
-@numba.njit(cache=True)
-def _write_links(p, positions, velocities, omegas, m, shape, cand_node, cand_mask, n_nodes, s,
-                 nodes, dirs, part, u_b, r_b):
-    """Write the links of sphere ``p`` (candidates of :func:`_link_candidates`) from row ``s``.
-
-    The midpoint offsets ``r_b = _wrap(x + c_q/2 - X)`` are taken from per-axis tables.
-    """
+def _write_links(p, m, shape, position, cand_node, cand_mask, n_nodes, s, nodes, dirs, part):
+    """Write the links of sphere ``p`` (candidates of :func:`_link_candidates`) from row ``s``."""
     nx, ny, nz = shape
-    cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
-    wx, wy, wz = omegas[p, 0], omegas[p, 1], omegas[p, 2]
-    vx, vy, vz = velocities[p, 0], velocities[p, 1], velocities[p, 2]
-    xi, _ = _box_axis(cx, m, nx)
-    yi, _ = _box_axis(cy, m, ny)
-    zi, zo = _box_axis(cz, m, nz)
-    hx = _half_offsets(xi, cx, nx)
-    hy = _half_offsets(yi, cy, ny)
-    hz = _half_offsets(zi, cz, nz)
+    xi, _ = _box_axis(position[0], m, nx)
+    yi, _ = _box_axis(position[1], m, ny)
+    zi, zo = _box_axis(position[2], m, nz)
     sy, sz = yi.shape[0] - 2, zo.shape[0]
     for n in range(n_nodes):
         t = cand_node[n]
@@ -165,20 +143,11 @@ def _write_links(p, positions, velocities, omegas, m, shape, cand_node, cand_mas
         for q in range(1, 19):
             if (mask >> q) & 1 == 0:
                 continue
-            rx = hx[ti, VELOCITIES[q, 0] + 1]
-            ry = hy[tj, VELOCITIES[q, 1] + 1]
-            rz = hz[tk, VELOCITIES[q, 2] + 1]
             nodes[s, 0] = a
             nodes[s, 1] = b
             nodes[s, 2] = c
             dirs[s] = q
             part[s] = p
-            r_b[s, 0] = rx
-            r_b[s, 1] = ry
-            r_b[s, 2] = rz
-            u_b[s, 0] = vx + wy * rz - wz * ry
-            u_b[s, 1] = vy + wz * rx - wx * rz
-            u_b[s, 2] = vz + wx * ry - wy * rx
             s += 1
 
 
@@ -209,47 +178,47 @@ def _find_links(owner, positions, m, shell2, cand_node, cand_mask, n_nodes):
 
 
 @numba.njit(cache=True)
-def _fill_sphere(owner, positions, velocities, omegas, m, shell2, box, cand_node, cand_mask,
-                 n_nodes, starts, nodes, dirs, part, u_b, r_b, p):
+def _fill_sphere(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes, starts, nodes,
+                 dirs, part, p):
     """The links of sphere ``p`` (second pass of :func:`build_links`)."""
     if n_nodes[p] >= 0:
-        _write_links(p, positions, velocities, omegas, m, owner.shape, cand_node[p],
-                     cand_mask[p], n_nodes[p], starts[p], nodes, dirs, part, u_b, r_b)
+        _write_links(p, m, owner.shape, positions[p], cand_node[p], cand_mask[p], n_nodes[p],
+                     starts[p], nodes, dirs, part)
     else:  # more link nodes than ``cap``: scan again with room for the whole box
         node_p = np.empty(box, np.int64)
         mask_p = np.empty(box, np.int32)
         k, _ = _link_candidates(owner, p, positions[p], m, shell2, node_p, mask_p)
-        _write_links(p, positions, velocities, omegas, m, owner.shape, node_p, mask_p, k,
-                     starts[p], nodes, dirs, part, u_b, r_b)
+        _write_links(p, m, owner.shape, positions[p], node_p, mask_p, k, starts[p], nodes, dirs,
+                     part)
 
 
 @numba.njit(parallel=True, cache=True)
-def _fill_links(owner, positions, velocities, omegas, m, shell2, box, cand_node, cand_mask,
-                n_nodes, starts, nodes, dirs, part, u_b, r_b):
+def _fill_links(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes, starts, nodes,
+                dirs, part):
     """Second pass of :func:`build_links`: write every sphere's links from ``starts[p]``."""
     n_p = positions.shape[0]
     if n_p < PARALLEL_MIN_SPHERES:
         for p in range(n_p):
-            _fill_sphere(owner, positions, velocities, omegas, m, shell2, box, cand_node,
-                         cand_mask, n_nodes, starts, nodes, dirs, part, u_b, r_b, p)
+            _fill_sphere(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes,
+                         starts, nodes, dirs, part, p)
     else:
         for p in prange(n_p):
-            _fill_sphere(owner, positions, velocities, omegas, m, shell2, box, cand_node,
-                         cand_mask, n_nodes, starts, nodes, dirs, part, u_b, r_b, p)
+            _fill_sphere(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes,
+                         starts, nodes, dirs, part, p)
 
 
-def build_links(owner, positions, velocities, omegas, radius):
+def build_links(owner, positions, radius):
     """All fluid-to-solid links of every sphere.
 
-    Returns ``(nodes, q, particle, u_b, r_b)``: fluid node ``(L, 3)`` int32, direction ``(L,)``
-    int32, sphere ``(L,)`` int32, wall velocity at the link midpoint ``(L, 3)`` and the midpoint
-    relative to the centre ``(L, 3)`` (float64). Links are grouped by sphere, in sphere order;
-    within a sphere by fluid node in box order, then by ``q``. A first pass over the spheres
-    finds the fluid nodes (distance below ``a + 1.5``) with neighbours in the sphere and counts
-    the links, a second one writes them (both in parallel from
-    :data:`.solid_map.PARALLEL_MIN_SPHERES` spheres on). A Python function, so that numpy allocates
-    the arrays (it asks for huge pages for large ones: fewer page faults than numba's allocator
-    gives on new memory).
+    Returns ``(nodes, q, particle)``: fluid node ``(L, 3)``, direction ``(L,)`` and sphere
+    ``(L,)``, int32. Links are grouped by sphere, in sphere order; within a sphere by fluid
+    node in box order, then by ``q``. A first pass over the spheres finds the fluid nodes
+    (distance below ``a + 1.5``) with neighbours in the sphere and counts the links, a second
+    one writes them (both in parallel from :data:`.solid_map.PARALLEL_MIN_SPHERES` spheres on).
+    The wall velocity and the midpoint of each link are computed where they are used
+    (:func:`sphere_forces`), which saves writing and reading 48 bytes per link. A Python
+    function, so that numpy allocates the arrays (it asks for huge pages for large ones: fewer
+    page faults than numba's allocator gives on new memory).
     """
     n_p = positions.shape[0]
     m, shell2, box, cap = _link_box(float(radius), owner.shape)
@@ -261,11 +230,9 @@ def build_links(owner, positions, velocities, omegas, radius):
     nodes = np.empty((n_links, 3), np.int32)
     dirs = np.empty(n_links, np.int32)
     part = np.empty(n_links, np.int32)
-    u_b = np.empty((n_links, 3), np.float64)
-    r_b = np.empty((n_links, 3), np.float64)
-    _fill_links(owner, positions, velocities, omegas, m, shell2, box, cand_node, cand_mask,
-                n_nodes, starts, nodes, dirs, part, u_b, r_b)
-    return nodes, dirs, part, u_b, r_b
+    _fill_links(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes, starts, nodes,
+                dirs, part)
+    return nodes, dirs, part
 
 
 @numba.njit(cache=True, inline="always")
@@ -322,9 +289,22 @@ def apply_links(f, nodes, dirs, u_b, galilean, pushed, link_force):
             _bounce(f, nodes, dirs, u_b, galilean, pushed, link_force, s)
 
 
+@numba.njit(cache=True, inline="always")
+def link_midpoint(a, b, c, q, position, nx, ny, nz):
+    """Midpoint ``r_b = x + c_q/2 - X`` of the link from node ``(a, b, c)`` along ``c_q``,
+    relative to the centre ``X`` of its sphere (minimum image), a tuple."""
+    return (_wrap(a + 0.5 * VELOCITIES[q, 0] - position[0], nx),
+            _wrap(b + 0.5 * VELOCITIES[q, 1] - position[1], ny),
+            _wrap(c + 0.5 * VELOCITIES[q, 2] - position[2], nz))
+
+
 @numba.njit(parallel=True, cache=True)
-def _sphere_forces(f, nodes, dirs, u_b, r_b, starts, galilean, pushed, force, torque):
+def _sphere_forces(f, nodes, dirs, starts, positions, velocities, omegas, galilean, pushed,
+                   force, torque):
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     for p in prange(starts.shape[0] - 1):
+        vx, vy, vz = velocities[p, 0], velocities[p, 1], velocities[p, 2]
+        wx, wy, wz = omegas[p, 0], omegas[p, 1], omegas[p, 2]
         sfx = 0.0
         sfy = 0.0
         sfz = 0.0
@@ -332,9 +312,11 @@ def _sphere_forces(f, nodes, dirs, u_b, r_b, starts, galilean, pushed, force, to
         sty = 0.0
         stz = 0.0
         for s in range(starts[p], starts[p + 1]):
-            fx, fy, fz = bounce_core(f, nodes[s, 0], nodes[s, 1], nodes[s, 2], dirs[s],
-                                     u_b[s, 0], u_b[s, 1], u_b[s, 2], galilean, pushed)
-            rx, ry, rz = r_b[s, 0], r_b[s, 1], r_b[s, 2]
+            a, b, c, q = nodes[s, 0], nodes[s, 1], nodes[s, 2], dirs[s]
+            rx, ry, rz = link_midpoint(a, b, c, q, positions[p], nx, ny, nz)
+            fx, fy, fz = bounce_core(f, a, b, c, q, vx + wy * rz - wz * ry,
+                                     vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, galilean,
+                                     pushed)
             sfx += fx
             sfy += fy
             sfz += fz
@@ -345,21 +327,24 @@ def _sphere_forces(f, nodes, dirs, u_b, r_b, starts, galilean, pushed, force, to
         torque[p, 0], torque[p, 1], torque[p, 2] = stx, sty, stz
 
 
-def sphere_forces(f, links, n_particles: int, galilean: float, pushed: bool):
+def sphere_forces(f, links, positions, velocities, omegas, galilean: float, pushed: bool):
     """Bounce back along every link of :func:`build_links` and sum the force and torque on
     each sphere: ``(F, T)``, each ``(N, 3)``.
 
-    The spheres run in parallel, each over its own links in list order, so the sums are those
-    of adding the link forces ``c_q (f_q* + f_qbar) - galilean u_b (f_q* - f_qbar)`` and their
-    torques ``r_b x F`` one after the other (lattice units, momentum per step); links never
-    write a place another link reads (:func:`apply_links`). ``f`` holds post-collision
-    populations in the layout ``pushed`` (:mod:`.layout`).
+    Each link's wall velocity is ``u_b = V + Omega x r_b`` at its midpoint
+    (:func:`link_midpoint`). The spheres run in parallel, each over its own links in list
+    order, so the sums are those of adding the link forces
+    ``c_q (f_q* + f_qbar) - galilean u_b (f_q* - f_qbar)`` and their torques ``r_b x F`` one
+    after the other (lattice units, momentum per step); links never write a place another
+    link reads (:func:`apply_links`). ``f`` holds post-collision populations in the layout
+    ``pushed`` (:mod:`.layout`).
     """
-    nodes, dirs, part, u_b, r_b = links
+    nodes, dirs, part = links
+    n_particles = positions.shape[0]
     starts = np.searchsorted(part, np.arange(n_particles + 1)).astype(np.int64)
     force = np.zeros((n_particles, 3))
     torque = np.zeros((n_particles, 3))
     if part.shape[0]:
-        _sphere_forces(f, nodes, dirs, u_b, r_b, starts, float(galilean), bool(pushed), force,
-                       torque)
+        _sphere_forces(f, nodes, dirs, starts, positions, velocities, omegas, float(galilean),
+                       bool(pushed), force, torque)
     return force, torque

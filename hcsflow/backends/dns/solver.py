@@ -197,9 +197,11 @@ class CpuOps:
 
         kernels_cpu.stream_collide(f, lam_e, lam_o, pushed, solid=solid, force=force)
 
-    def sphere_forces(self, f, links, n_particles: int, galilean: float, pushed: bool):
+    def sphere_forces(self, f, links, positions, velocities, omegas, galilean: float,
+                      pushed: bool):
         """Bounce-back on every link and the force and torque on each sphere."""
-        return bounce_back.sphere_forces(f, links, n_particles, galilean, pushed)
+        return bounce_back.sphere_forces(f, links, positions, velocities, omegas, galilean,
+                                         pushed)
 
     def update_solid(self, solid, uncovered, covered) -> None:
         """Nothing to do: :func:`.solid_map.update_owner` updated the host mask, which is this."""
@@ -468,10 +470,10 @@ class Simulation:
             return
         if n_p:
             if self._links is None or not self.fixed:
-                self._links = bounce_back.build_links(
-                    self.owner, self.positions, self.velocities, self.omegas, self.radius)
+                self._links = bounce_back.build_links(self.owner, self.positions, self.radius)
             self.hydro_force, self.hydro_torque = ops.sphere_forces(
-                self.f, self._links, n_p, self.galilean, self.pushed)
+                self.f, self._links, self.positions, self.velocities, self.omegas,
+                self.galilean, self.pushed)
         ops.stream_collide(self.f, self.lam_e, self.lam_o, self.pushed,
                            solid=self.solid if n_p else None, force=self.fluid_force)
         self.pushed = not self.pushed

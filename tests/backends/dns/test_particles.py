@@ -189,20 +189,29 @@ def test_lubrication_over_near_pairs_equals_the_all_pairs_sum_bit_for_bit():
 @pytest.mark.parametrize("pushed", [True, False], ids=["pushed", "local"])
 def test_sphere_forces_equal_the_link_forces_summed_in_list_order(pushed):
     # The per-sphere parallel bounce-back gives each sphere the sum of its links' forces and
-    # torques taken one after the other in list order (bit for bit), and writes the same
-    # ghost places as the per-link bounce-back.
+    # torques taken one after the other in list order (bit for bit), with the wall velocity
+    # V + Omega x r_b at each link's midpoint r_b = x + c_q/2 - X, and writes the same ghost
+    # places as the per-link bounce-back given those wall velocities.
     rng = np.random.default_rng(4)
     pos = np.array([[5.2, 5.1, 6.3], [13.4, 12.2, 5.7], [6.1, 14.0, 13.3]])
     sim = Simulation((20, 20, 20), pos, 0.01 * rng.standard_normal((3, 3)), radius=3.1,
-                     nu=0.1, omegas=0.002 * rng.standard_normal((3, 3)))
+                     nu=0.1, mass=600.0, inertia=2300.0,
+                     omegas=0.002 * rng.standard_normal((3, 3)))
     sim.run(3)
-    links = bounce_back.build_links(sim.owner, sim.positions, sim.velocities, sim.omegas,
-                                    sim.radius)
-    nodes, dirs, part, u_b, r_b = links
+    links = bounce_back.build_links(sim.owner, sim.positions, sim.radius)
+    nodes, dirs, part = links
+    r_b = np.array([[solid_map._wrap(float(nodes[s, a]) + 0.5 * VELOCITIES[dirs[s], a]
+                                     - sim.positions[part[s], a], 20) for a in range(3)]
+                    for s in range(len(dirs))])
+    v, w = sim.velocities[part], sim.omegas[part]  # V + Omega x r_b, added left to right
+    u_b = np.stack([v[:, 0] + w[:, 1] * r_b[:, 2] - w[:, 2] * r_b[:, 1],
+                    v[:, 1] + w[:, 2] * r_b[:, 0] - w[:, 0] * r_b[:, 2],
+                    v[:, 2] + w[:, 0] * r_b[:, 1] - w[:, 1] * r_b[:, 0]], axis=1)
     f_links, f_spheres = sim.ops.to_device(sim.f), sim.ops.to_device(sim.f)
     link_force = np.zeros((len(dirs), 3))
     bounce_back.apply_links(f_links, nodes, dirs, u_b, 1.0, pushed, link_force)
-    force, torque = bounce_back.sphere_forces(f_spheres, links, 3, 1.0, pushed)
+    force, torque = bounce_back.sphere_forces(f_spheres, links, sim.positions, sim.velocities,
+                                              sim.omegas, 1.0, pushed)
     assert np.array_equal(np.asarray(f_links), np.asarray(f_spheres))
     ref_f, ref_t = np.zeros((3, 3)), np.zeros((3, 3))
     for s in range(len(dirs)):
