@@ -26,12 +26,12 @@ from hcsflow.snapshot import final_state_path
 _NODE_UPDATES_PER_S = {"cpu": 7.5e7, "cuda": 2e8}
 
 #: The particle side of a CPU step (links, bounce-back, lubrication, collisions, solid map) in
-#: seconds per sphere and step on two threads at 8 nodes per d: 98 us at 160^3 (3056 spheres,
-#: populations in main memory, as in any box of the paper's sizes) and 58 us at 64^3 (196
+#: seconds per sphere and step on two threads at 8 nodes per d: 62 us at 160^3 (3056 spheres,
+#: populations in main memory, as in any box of the paper's sizes) and 33 us at 64^3 (196
 #: spheres, in the L3 cache), phi 0.2 (BENCHMARKS.md). Its links grow with the sphere's
 #: surface in nodes, so the estimate scales it with ``(resolution / 8)^2`` (geometry, not
 #: measured at other resolutions).
-_SECONDS_PER_SPHERE = 1.0e-4
+_SECONDS_PER_SPHERE = 6.5e-5
 
 _START_SECONDS = 3.0
 

@@ -96,8 +96,8 @@ def bench_lbm(size: int = 64, dtype: str = "float64", *, device: str = "cpu", st
         raise ValueError(f"phi = {phi!r} must be in (0, 0.5)")
     fluid = fluid_mlups(size, dtype, device, steps)
     out: dict[str, Any] = {
-        "kernel": "D3Q19 TRT fused pull-stream-collide", "size": size, "dtype": dtype,
-        "device": device, "steps": steps, "threads": numba.get_num_threads(),
+        "kernel": "D3Q19 TRT pull-stream-collide in place (AA pattern)", "size": size,
+        "dtype": dtype, "device": device, "steps": steps, "threads": numba.get_num_threads(),
         "cpu_count": os.cpu_count(), "fluid_mlups": fluid,
         "bytes_per_update": BYTES_PER_UPDATE[dtype],
         "effective_bandwidth_gb_s": fluid * BYTES_PER_UPDATE[dtype] / 1e3,
