@@ -240,11 +240,12 @@ def bounce_core(f, a, b, c, q, ux, uy, uz, galilean, pushed):
     """Bounce back the link from fluid node ``(a, b, c)`` along ``c_q`` off a wall moving at
     ``u_b = (ux, uy, uz)``; returns the link's force ``(fx, fy, fz)`` on the sphere.
 
-    The one definition of a link's physics: the CPU's :func:`sphere_forces` (and
-    :func:`apply_links`, for links given with their wall velocities) and the CUDA path's
-    per-sphere kernel (:mod:`.kernels_cuda`) both call it. Reads ``f*_q(x)`` and writes the
-    ghost ``f*_qbar(x + c_q)`` of the solid node, both where ``f``'s layout keeps them
-    (:func:`.layout.post_slot`, ``pushed``); lattice units, momentum per step.
+    The one definition of a link's physics: the CPU's :func:`sphere_forces` and
+    :func:`apply_links` and the CUDA path's per-sphere kernel call it (with the link's
+    geometry from :func:`link_midpoint`, :func:`wall_velocity`, :func:`link_torque`). Reads
+    ``f*_q(x)`` and writes the ghost ``f*_qbar(x + c_q)`` of the solid node, both where ``f``'s
+    layout keeps them (:func:`.layout.post_slot`, ``pushed``); lattice units, momentum per
+    step.
     """
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     cx, cy, cz = VELOCITIES[q, 0], VELOCITIES[q, 1], VELOCITIES[q, 2]
@@ -290,12 +291,24 @@ def apply_links(f, nodes, dirs, u_b, galilean, pushed, link_force):
 
 
 @numba.njit(cache=True, inline="always")
-def link_midpoint(a, b, c, q, position, nx, ny, nz):
+def link_midpoint(a, b, c, q, cx, cy, cz, nx, ny, nz):
     """Midpoint ``r_b = x + c_q/2 - X`` of the link from node ``(a, b, c)`` along ``c_q``,
-    relative to the centre ``X`` of its sphere (minimum image), a tuple."""
-    return (_wrap(a + 0.5 * VELOCITIES[q, 0] - position[0], nx),
-            _wrap(b + 0.5 * VELOCITIES[q, 1] - position[1], ny),
-            _wrap(c + 0.5 * VELOCITIES[q, 2] - position[2], nz))
+    relative to the centre ``X = (cx, cy, cz)`` of its sphere (minimum image), a tuple."""
+    return (_wrap(a + 0.5 * VELOCITIES[q, 0] - cx, nx),
+            _wrap(b + 0.5 * VELOCITIES[q, 1] - cy, ny),
+            _wrap(c + 0.5 * VELOCITIES[q, 2] - cz, nz))
+
+
+@numba.njit(cache=True, inline="always")
+def wall_velocity(rx, ry, rz, vx, vy, vz, wx, wy, wz):
+    """``u_b = V + Omega x r_b`` at a link's midpoint ``r_b`` (:func:`link_midpoint`), a tuple."""
+    return vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx
+
+
+@numba.njit(cache=True, inline="always")
+def link_torque(rx, ry, rz, fx, fy, fz):
+    """Torque ``r_b x F`` of a link's force about its sphere's centre, a tuple."""
+    return ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
 
 
 @numba.njit(parallel=True, cache=True)
@@ -303,6 +316,7 @@ def _sphere_forces(f, nodes, dirs, starts, positions, velocities, omegas, galile
                    force, torque):
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     for p in prange(starts.shape[0] - 1):
+        cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
         vx, vy, vz = velocities[p, 0], velocities[p, 1], velocities[p, 2]
         wx, wy, wz = omegas[p, 0], omegas[p, 1], omegas[p, 2]
         sfx = 0.0
@@ -313,16 +327,16 @@ def _sphere_forces(f, nodes, dirs, starts, positions, velocities, omegas, galile
         stz = 0.0
         for s in range(starts[p], starts[p + 1]):
             a, b, c, q = nodes[s, 0], nodes[s, 1], nodes[s, 2], dirs[s]
-            rx, ry, rz = link_midpoint(a, b, c, q, positions[p], nx, ny, nz)
-            fx, fy, fz = bounce_core(f, a, b, c, q, vx + wy * rz - wz * ry,
-                                     vy + wz * rx - wx * rz, vz + wx * ry - wy * rx, galilean,
-                                     pushed)
+            rx, ry, rz = link_midpoint(a, b, c, q, cx, cy, cz, nx, ny, nz)
+            ux, uy, uz = wall_velocity(rx, ry, rz, vx, vy, vz, wx, wy, wz)
+            fx, fy, fz = bounce_core(f, a, b, c, q, ux, uy, uz, galilean, pushed)
+            tx, ty, tz = link_torque(rx, ry, rz, fx, fy, fz)
             sfx += fx
             sfy += fy
             sfz += fz
-            stx += ry * fz - rz * fy
-            sty += rz * fx - rx * fz
-            stz += rx * fy - ry * fx
+            stx += tx
+            sty += ty
+            stz += tz
         force[p, 0], force[p, 1], force[p, 2] = sfx, sfy, sfz
         torque[p, 0], torque[p, 1], torque[p, 2] = stx, sty, stz
 
@@ -332,12 +346,12 @@ def sphere_forces(f, links, positions, velocities, omegas, galilean: float, push
     each sphere: ``(F, T)``, each ``(N, 3)``.
 
     Each link's wall velocity is ``u_b = V + Omega x r_b`` at its midpoint
-    (:func:`link_midpoint`). The spheres run in parallel, each over its own links in list
-    order, so the sums are those of adding the link forces
-    ``c_q (f_q* + f_qbar) - galilean u_b (f_q* - f_qbar)`` and their torques ``r_b x F`` one
-    after the other (lattice units, momentum per step); links never write a place another
-    link reads (:func:`apply_links`). ``f`` holds post-collision populations in the layout
-    ``pushed`` (:mod:`.layout`).
+    (:func:`link_midpoint`, :func:`wall_velocity`). The spheres run in parallel, each over its
+    own links in list order, so the sums are those of adding the link forces
+    ``c_q (f_q* + f_qbar) - galilean u_b (f_q* - f_qbar)`` and their torques ``r_b x F``
+    (:func:`link_torque`) one after the other (lattice units, momentum per step); links never
+    write a place another link reads (:func:`apply_links`). ``f`` holds post-collision
+    populations in the layout ``pushed`` (:mod:`.layout`).
     """
     nodes, dirs, part = links
     n_particles = positions.shape[0]

@@ -24,7 +24,13 @@ import numba
 import numpy as np
 from numba import cuda, float64, int32
 
-from hcsflow.backends.dns.bounce_back import _link_box, bounce_core
+from hcsflow.backends.dns.bounce_back import (
+    _link_box,
+    bounce_core,
+    link_midpoint,
+    link_torque,
+    wall_velocity,
+)
 from hcsflow.backends.dns.contacts import (
     MAX_EVENTS_PER_PARTICLE,
     collide_pair,
@@ -221,6 +227,9 @@ class CudaOps:
 # lower sphere index claims a node inside two spheres.
 
 _bounce_core_cuda = cuda.jit(device=True)(bounce_core.py_func)
+_link_midpoint_cuda = cuda.jit(device=True, inline=True)(link_midpoint.py_func)
+_wall_velocity_cuda = cuda.jit(device=True, inline=True)(wall_velocity.py_func)
+_link_torque_cuda = cuda.jit(device=True, inline=True)(link_torque.py_func)
 _lub_pair_cuda = cuda.jit(device=True)(lubrication_pair.py_func)
 _contact_time_cuda = cuda.jit(device=True)(pair_contact_time.py_func)
 _collide_pair_cuda = cuda.jit(device=True)(collide_pair.py_func)
@@ -350,19 +359,16 @@ def sphere_links(f, owner, pos, vel, omg, m, shell2, galilean, pushed, force, to
             k = k + nz if k < 0 else (k - nz if k >= nz else k)
             if owner[i, j, k] != p:
                 continue
-            rx = _wrap_cuda(a + 0.5 * _CX[q] - cx, nx)
-            ry = _wrap_cuda(b + 0.5 * _CY[q] - cy, ny)
-            rz = _wrap_cuda(c + 0.5 * _CZ[q] - cz, nz)
-            ux = vx + wy * rz - wz * ry
-            uy = vy + wz * rx - wx * rz
-            uz = vz + wx * ry - wy * rx
+            rx, ry, rz = _link_midpoint_cuda(a, b, c, q, cx, cy, cz, nx, ny, nz)
+            ux, uy, uz = _wall_velocity_cuda(rx, ry, rz, vx, vy, vz, wx, wy, wz)
             fx, fy, fz = _bounce_core_cuda(f, a, b, c, q, ux, uy, uz, galilean, pushed)
+            tx, ty, tz = _link_torque_cuda(rx, ry, rz, fx, fy, fz)
             sfx += fx
             sfy += fy
             sfz += fz
-            stx += ry * fz - rz * fy
-            sty += rz * fx - rx * fz
-            stz += rx * fy - ry * fx
+            stx += tx
+            sty += ty
+            stz += tz
     buf[0, tid] = sfx
     buf[1, tid] = sfy
     buf[2, tid] = sfz
