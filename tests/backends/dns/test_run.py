@@ -84,9 +84,8 @@ def test_hcs_follows_hcst(tmp_path):
     """The paper's gas-solid HCS case: replicate-mean T(t) within 15% of the HCSt closed form.
 
     196 spheres scatter by +-5% per replicate (replicates 0, 1, 2 of seed 11, drift removed
-    every t*, peaked at +11.1%, +6.1%, +13.0%; the mean at +8.7%), so the target is applied to
-    the mean of three, as for CFD-DEM. About 20 minutes on 2 cores (before the 2.2x faster
-    coupling).
+    every t*, peaked at +14.4%, +15.8%, +6.5% at 9f67e00; the mean at +10.5%), so the target
+    is applied to the mean of three, as for CFD-DEM. About 5 minutes on 2 cores.
     """
     from hcsflow import theory
     from hcsflow.backends.dns.hcs import run_hcs
