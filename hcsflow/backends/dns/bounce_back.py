@@ -126,7 +126,7 @@ def _link_candidates(owner, p, centre, m, shell2, cand_node, cand_mask):
 
 
 @numba.njit(cache=True)
-def _write_links(p, m, shape, position, cand_node, cand_mask, n_nodes, s, nodes, dirs, part):
+def _write_links(m, shape, position, cand_node, cand_mask, n_nodes, s, nodes, dirs):
     """Write the links of sphere ``p`` (candidates of :func:`_link_candidates`) from row ``s``."""
     nx, ny, nz = shape
     xi, _ = _box_axis(position[0], m, nx)
@@ -147,7 +147,6 @@ def _write_links(p, m, shape, position, cand_node, cand_mask, n_nodes, s, nodes,
             nodes[s, 1] = b
             nodes[s, 2] = c
             dirs[s] = q
-            part[s] = p
             s += 1
 
 
@@ -179,43 +178,43 @@ def _find_links(owner, positions, m, shell2, cand_node, cand_mask, n_nodes):
 
 @numba.njit(cache=True)
 def _fill_sphere(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes, starts, nodes,
-                 dirs, part, p):
+                 dirs, p):
     """The links of sphere ``p`` (second pass of :func:`build_links`)."""
     if n_nodes[p] >= 0:
-        _write_links(p, m, owner.shape, positions[p], cand_node[p], cand_mask[p], n_nodes[p],
-                     starts[p], nodes, dirs, part)
+        _write_links(m, owner.shape, positions[p], cand_node[p], cand_mask[p], n_nodes[p],
+                     starts[p], nodes, dirs)
     else:  # more link nodes than ``cap``: scan again with room for the whole box
         node_p = np.empty(box, np.int64)
         mask_p = np.empty(box, np.int32)
         k, _ = _link_candidates(owner, p, positions[p], m, shell2, node_p, mask_p)
-        _write_links(p, m, owner.shape, positions[p], node_p, mask_p, k, starts[p], nodes, dirs,
-                     part)
+        _write_links(m, owner.shape, positions[p], node_p, mask_p, k, starts[p], nodes, dirs)
 
 
 @numba.njit(parallel=True, cache=True)
 def _fill_links(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes, starts, nodes,
-                dirs, part):
+                dirs):
     """Second pass of :func:`build_links`: write every sphere's links from ``starts[p]``."""
     n_p = positions.shape[0]
     if n_p < PARALLEL_MIN_SPHERES:
         for p in range(n_p):
             _fill_sphere(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes,
-                         starts, nodes, dirs, part, p)
+                         starts, nodes, dirs, p)
     else:
         for p in prange(n_p):
             _fill_sphere(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes,
-                         starts, nodes, dirs, part, p)
+                         starts, nodes, dirs, p)
 
 
 def build_links(owner, positions, radius):
     """All fluid-to-solid links of every sphere.
 
-    Returns ``(nodes, q, particle)``: fluid node ``(L, 3)``, direction ``(L,)`` and sphere
-    ``(L,)``, int32. Links are grouped by sphere, in sphere order; within a sphere by fluid
-    node in box order, then by ``q``. A first pass over the spheres finds the fluid nodes
-    (distance below ``a + 1.5``) with neighbours in the sphere and counts the links, a second
-    one writes them (both in parallel from :data:`.solid_map.PARALLEL_MIN_SPHERES` spheres on).
-    The wall velocity and the midpoint of each link are computed where they are used
+    Returns ``(nodes, q, starts)``: fluid node ``(L, 3)`` and direction ``(L,)``, int32, and
+    the offsets ``(N + 1,)`` int64 of each sphere's links: those of sphere ``p`` are rows
+    ``starts[p]:starts[p + 1]``, spheres in order; within a sphere by fluid node in box order,
+    then by ``q``. A first pass over the spheres finds the fluid nodes (distance below
+    ``a + 1.5``) with neighbours in the sphere and counts the links, a second one writes them
+    (both in parallel from :data:`.solid_map.PARALLEL_MIN_SPHERES` spheres on). The wall
+    velocity and the midpoint of each link are computed where they are used
     (:func:`sphere_forces`), which saves writing and reading 48 bytes per link. A Python
     function, so that numpy allocates the arrays (it asks for huge pages for large ones: fewer
     page faults than numba's allocator gives on new memory).
@@ -229,10 +228,9 @@ def build_links(owner, positions, radius):
     n_links = int(starts[n_p])
     nodes = np.empty((n_links, 3), np.int32)
     dirs = np.empty(n_links, np.int32)
-    part = np.empty(n_links, np.int32)
     _fill_links(owner, positions, m, shell2, box, cand_node, cand_mask, n_nodes, starts, nodes,
-                dirs, part)
-    return nodes, dirs, part
+                dirs)
+    return nodes, dirs, starts
 
 
 @numba.njit(cache=True, inline="always")
@@ -353,12 +351,11 @@ def sphere_forces(f, links, positions, velocities, omegas, galilean: float, push
     write a place another link reads (:func:`apply_links`). ``f`` holds post-collision
     populations in the layout ``pushed`` (:mod:`.layout`).
     """
-    nodes, dirs, part = links
+    nodes, dirs, starts = links
     n_particles = positions.shape[0]
-    starts = np.searchsorted(part, np.arange(n_particles + 1)).astype(np.int64)
     force = np.zeros((n_particles, 3))
     torque = np.zeros((n_particles, 3))
-    if part.shape[0]:
+    if dirs.shape[0]:
         _sphere_forces(f, nodes, dirs, starts, positions, velocities, omegas, float(galilean),
                        bool(pushed), force, torque)
     return force, torque

@@ -199,7 +199,8 @@ def test_sphere_forces_equal_the_link_forces_summed_in_list_order(pushed):
                      omegas=0.002 * rng.standard_normal((3, 3)))
     sim.run(3)
     links = bounce_back.build_links(sim.owner, sim.positions, sim.radius)
-    nodes, dirs, part = links
+    nodes, dirs, starts = links
+    part = np.repeat(np.arange(3), np.diff(starts))  # the sphere of each link
     r_b = np.array([[solid_map._wrap(float(nodes[s, a]) + 0.5 * VELOCITIES[dirs[s], a]
                                      - sim.positions[part[s], a], 20) for a in range(3)]
                     for s in range(len(dirs))])
