@@ -74,54 +74,51 @@ def near_pairs(positions, cutoff, box):
     for a in range(3):
         if cutoff > 0.0:
             nc[a] = max(1, int(box[a] // cutoff))
-    if nc.min() < 3:
-        count = 0
-        for i in range(n):
-            for j in range(i + 1, n):
-                if _distance2(positions, i, j, box) < c2:
-                    count += 1
-        pairs = np.empty((count, 2), np.int64)
-        count = 0
-        for i in range(n):
-            for j in range(i + 1, n):
-                if _distance2(positions, i, j, box) < c2:
-                    pairs[count, 0] = i
-                    pairs[count, 1] = j
-                    count += 1
-        return pairs
-    cell = np.empty((n, 3), np.int64)
-    head = np.full(nc[0] * nc[1] * nc[2], -1, np.int64)
-    nxt = np.empty(n, np.int64)
-    for i in range(n):
-        for a in range(3):
-            cell[i, a] = int(math.floor(positions[i, a] / (box[a] / nc[a]))) % nc[a]
-        k = (cell[i, 0] * nc[1] + cell[i, 1]) * nc[2] + cell[i, 2]
-        nxt[i] = head[k]
-        head[k] = i
-    keys = np.empty(16 * n + 16, np.int64)
+    keys = np.empty(16 * n + 16, np.int64)  # i n + j of each pair found, grown when full
     count = 0
-    for i in range(n):
-        for dx in range(-1, 2):
-            for dy in range(-1, 2):
-                for dz in range(-1, 2):
-                    k = ((((cell[i, 0] + dx) % nc[0]) * nc[1] + (cell[i, 1] + dy) % nc[1])
-                         * nc[2] + (cell[i, 2] + dz) % nc[2])
-                    j = head[k]
-                    while j >= 0:
-                        if j > i and _distance2(positions, i, j, box) < c2:
-                            if count == keys.shape[0]:
-                                grown = np.empty(2 * count, np.int64)
-                                grown[:count] = keys
-                                keys = grown
-                            keys[count] = i * n + j
-                            count += 1
-                        j = nxt[j]
+    if nc.min() < 3:
+        for i in range(n):
+            for j in range(i + 1, n):
+                if _distance2(positions, i, j, box) < c2:
+                    keys, count = _append(keys, count, i * n + j)
+    else:
+        cell = np.empty((n, 3), np.int64)
+        head = np.full(nc[0] * nc[1] * nc[2], -1, np.int64)
+        nxt = np.empty(n, np.int64)
+        for i in range(n):
+            for a in range(3):
+                cell[i, a] = int(math.floor(positions[i, a] / (box[a] / nc[a]))) % nc[a]
+            k = (cell[i, 0] * nc[1] + cell[i, 1]) * nc[2] + cell[i, 2]
+            nxt[i] = head[k]
+            head[k] = i
+        for i in range(n):
+            for dx in range(-1, 2):
+                for dy in range(-1, 2):
+                    for dz in range(-1, 2):
+                        k = ((((cell[i, 0] + dx) % nc[0]) * nc[1] + (cell[i, 1] + dy) % nc[1])
+                             * nc[2] + (cell[i, 2] + dz) % nc[2])
+                        j = head[k]
+                        while j >= 0:
+                            if j > i and _distance2(positions, i, j, box) < c2:
+                                keys, count = _append(keys, count, i * n + j)
+                            j = nxt[j]
     keys = np.sort(keys[:count])
     pairs = np.empty((count, 2), np.int64)
     for p in range(count):
         pairs[p, 0] = keys[p] // n
         pairs[p, 1] = keys[p] % n
     return pairs
+
+
+@numba.njit(cache=True, inline="always")
+def _append(keys, count, key):
+    """``keys[count] = key`` (doubling ``keys`` when full); returns ``(keys, count + 1)``."""
+    if count == keys.shape[0]:
+        grown = np.empty(2 * count, np.int64)
+        grown[:count] = keys
+        keys = grown
+    keys[count] = key
+    return keys, count + 1
 
 
 @numba.njit(cache=True, inline="always")
