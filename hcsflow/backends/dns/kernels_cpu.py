@@ -557,31 +557,40 @@ def fill_equilibrium(f, rho, ux, uy, uz):
                     f[q, x, y, z] = feq[q]
 
 
-@numba.njit(parallel=True, cache=True)
-def shift_velocity(f, solid, dux, duy, duz, pushed):
-    """Add ``du`` to the velocity of every fluid node, keeping its density.
+@numba.njit(inline="always", cache=True)
+def shift_node(f, x, y, z, dux, duy, duz, pushed):
+    """Add ``du`` to the velocity of node ``(x, y, z)``, keeping its density.
 
     ``f*_q += 3 w_q rho (c_q . du)`` with ``rho = sum_q f*_q`` of the node (found in ``f``'s
     layout by :func:`.layout.post_slot`): the node's mass is unchanged (``sum_q w_q c_q = 0``)
-    and its momentum changes by exactly ``rho du`` (``sum_q 3 w_q c_q c_q = I``), so the fluid
+    and its momentum changes by exactly ``rho du`` (``sum_q 3 w_q c_q c_q = I``). The node
+    changes only its own places. The one definition: :func:`shift_velocity` here and, compiled
+    as a device function, the CUDA drift removal.
+    """
+    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
+    rho = 0.0
+    for q in range(19):
+        sq, sx, sy, sz = post_slot(q, x, y, z, nx, ny, nz, pushed)
+        rho += np.float64(f[sq, sx, sy, sz])
+    for q in range(1, 19):
+        cu = VELOCITIES[q, 0] * dux + VELOCITIES[q, 1] * duy + VELOCITIES[q, 2] * duz
+        sq, sx, sy, sz = post_slot(q, x, y, z, nx, ny, nz, pushed)
+        f[sq, sx, sy, sz] += 3.0 * WEIGHTS[q] * rho * cu
+
+
+@numba.njit(parallel=True, cache=True)
+def shift_velocity(f, solid, dux, duy, duz, pushed):
+    """Add ``du`` to the velocity of every fluid node (:func:`shift_node`), so the fluid
     momentum changes by ``M_fluid du``. Used by the drift removal (the paper's flux
-    renormalisation); lattice units. Each node changes only its own places.
+    renormalisation); lattice units.
     """
     nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
     for xu in prange(nx):
         x = np.int64(xu)  # a prange index may be unsigned: x + c_q would be a float
         for y in range(ny):
             for z in range(nz):
-                if solid[x, y, z]:
-                    continue
-                rho = 0.0
-                for q in range(19):
-                    sq, sx, sy, sz = post_slot(q, x, y, z, nx, ny, nz, pushed)
-                    rho += np.float64(f[sq, sx, sy, sz])
-                for q in range(1, 19):
-                    cu = VELOCITIES[q, 0] * dux + VELOCITIES[q, 1] * duy + VELOCITIES[q, 2] * duz
-                    sq, sx, sy, sz = post_slot(q, x, y, z, nx, ny, nz, pushed)
-                    f[sq, sx, sy, sz] += 3.0 * WEIGHTS[q] * rho * cu
+                if not solid[x, y, z]:
+                    shift_node(f, x, y, z, dux, duy, duz, pushed)
 
 
 @numba.njit(parallel=True, cache=True)

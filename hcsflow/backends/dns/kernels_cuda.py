@@ -42,7 +42,11 @@ from hcsflow.backends.dns.covering import (
     refill_core,
     surface_velocity_at,
 )
-from hcsflow.backends.dns.kernels_cpu import collide_node_local, stream_collide_node_in_place
+from hcsflow.backends.dns.kernels_cpu import (
+    collide_node_local,
+    shift_node,
+    stream_collide_node_in_place,
+)
 from hcsflow.backends.dns.lattice import OPPOSITE, VELOCITIES, WEIGHTS
 from hcsflow.backends.dns.layout import post_slot
 from hcsflow.backends.dns.solid_map import _unflatten, _wrap
@@ -140,18 +144,8 @@ def fill_equilibrium(f, rho, ux, uy, uz):
         f[q, x, y, z] = _W[q] * rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
 
 
-@cuda.jit(device=True, inline=True)
-def _shift_node(f, x, y, z, dux, duy, duz, pushed):
-    """Add ``du`` to the velocity of node ``(x, y, z)`` (:func:`.kernels_cpu.shift_velocity`)."""
-    nx, ny, nz = f.shape[1], f.shape[2], f.shape[3]
-    rho = 0.0
-    for q in range(19):
-        r, i, j, k = _post_slot_cuda(q, x, y, z, nx, ny, nz, pushed)
-        rho += f[r, i, j, k]
-    for q in range(1, 19):
-        cu = _CX[q] * dux + _CY[q] * duy + _CZ[q] * duz
-        r, i, j, k = _post_slot_cuda(q, x, y, z, nx, ny, nz, pushed)
-        f[r, i, j, k] += 3.0 * _W[q] * rho * cu
+_shift_node = cuda.jit(device=True, inline=True)(shift_node.py_func)
+"""Add ``du`` to the velocity of one node (:func:`.kernels_cpu.shift_node`), on the device."""
 
 
 @cuda.jit
