@@ -449,6 +449,12 @@ class Simulation:
         return float((dv * dv).sum() / (3.0 * max(self.n_particles, 1)))
 
     # --- one step -------------------------------------------------------------------------
+    def _fluid_mask(self) -> Any:
+        """The solid mask for the fluid step: None (every node fluid, the plain kernel) without
+        spheres and force; the forced kernel always takes the mask, so it gets it then too,
+        rather than a mask of zeros made for every step."""
+        return self.solid if self.n_particles or self.fluid_force is not None else None
+
     def step(self) -> None:
         """Advance fluid and spheres by one lattice time step (see the module docstring)."""
         self._advance()
@@ -462,7 +468,7 @@ class Simulation:
             if n_p:
                 self._dev.links(self)
             ops.stream_collide(self.f, self.lam_e, self.lam_o, self.pushed,
-                               solid=self.solid if n_p else None, force=self.fluid_force)
+                               solid=self._fluid_mask(), force=self.fluid_force)
             self.pushed = not self.pushed
             self.step_count += 1
             if n_p and not self.fixed:
@@ -475,7 +481,7 @@ class Simulation:
                 self.f, self._links, self.positions, self.velocities, self.omegas,
                 self.galilean, self.pushed)
         ops.stream_collide(self.f, self.lam_e, self.lam_o, self.pushed,
-                           solid=self.solid if n_p else None, force=self.fluid_force)
+                           solid=self._fluid_mask(), force=self.fluid_force)
         self.pushed = not self.pushed
         self.step_count += 1
         if not n_p or self.fixed:
