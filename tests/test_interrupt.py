@@ -22,10 +22,12 @@ from tests.markers import needs_liggghts
 
 pytestmark = [pytest.mark.interrupt]
 
-#: per method: the study interrupted (a run of 10-20 s here, checkpoints every 1.2 s of wall
-#: time) and a short one that finishes before the interruption
+#: per method: the study interrupted (a run of 10-40 s here, checkpoints every 1.2 s of wall
+#: time) and a short one that finishes before the interruption. CFD-DEM runs to t* 400: at 200
+#: a fresh clone's run once ended while the fast study was still finishing (a run file before
+#: the kill).
 STUDIES = {
-    "cfd_dem": ({"box_length": [5], "t_end": 200.0}, {"box_length": [4], "t_end": 1.0}),
+    "cfd_dem": ({"box_length": [5], "t_end": 400.0}, {"box_length": [4], "t_end": 1.0}),
     "dns": ({"box_length": [4], "t_end": 40.0, "settings": {"resolution": 8,
                                                             "output_interval": 0.5}},
             {"box_length": [3], "t_end": 0.25, "settings": {"resolution": 6,
