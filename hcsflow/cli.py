@@ -268,18 +268,25 @@ def _cmd_spectra(args: argparse.Namespace) -> int:
 def _criteria_options(args: argparse.Namespace) -> dict:
     """The criteria options given on the command line (unset ones keep their defaults)."""
     keys = ("spectrum", "momentum", "ratio_threshold", "time_rule", "replicate_rule",
-            "dphi_threshold", "slope_window", "count_initial")
+            "dphi_threshold", "slope_window", "count_initial", "fraction_threshold",
+            "confidence", "bootstrap_samples", "bootstrap_seed", "growth_window")
     return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
 
 
 def _cmd_criteria(args: argparse.Namespace) -> int:
     from hcsflow.criteria import write_tables
-    from hcsflow.output import open_runs
+    from hcsflow.output import open_runs, run_paths
 
     check_value("t_end", args.t_end, "--t-end")
-    runs = open_runs(args.runs)
+    paths, skipped = run_paths(args.runs)
+    if skipped:
+        print(f"skipped {len(skipped)} final-state file(s) (*.final.nc: a run's last state, "
+              "not a run file)")
+    runs = open_runs(paths)
     summary = write_tables(runs, args.sizes_csv, args.summary_csv, netcdf=args.netcdf,
-                           replicates_csv=args.replicates_csv, t_end=args.t_end,
+                           replicates_csv=args.replicates_csv, time_csv=args.time_csv,
+                           onsets_csv=args.onsets_csv, fractions_csv=args.fractions_csv,
+                           with_fraction=args.with_fraction_rule, t_end=args.t_end,
                            **_criteria_options(args))
     for _, summ in summary.iterrows():
         print(f"{summ['method']} phi={summ['phi']:g} e={summ['restitution']:g} "
@@ -363,7 +370,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Apply the paper's criteria to run files, by any spectrum variant and rule, "
         "without rerunning. Unset options are the defaults of the config's criteria section "
         "(the paper's rule per method).")
-    p_crit.add_argument("runs", nargs="+", type=Path)
+    p_crit.add_argument("runs", nargs="+",
+                        help="run files, directories (searched for *.nc below them) or glob "
+                        "patterns; final states (*.final.nc) are skipped")
     p_crit.add_argument("--t-end", type=float, default=200.0,
                         help="t* by which (or at which) stability is judged (default 200)")
     p_crit.add_argument("--spectrum", choices=list(VARIANTS), default=None,
@@ -378,8 +387,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="by_t_end: reached at or before t_end; at_t_end: at t_end "
                         "(default: the method's paper rule, by_t_end; the TFM's is at_t_end)")
     p_crit.add_argument("--replicate-rule", choices=list(REPLICATE_RULES), default=None,
-                        help="any replicate, or the replicate mean (default: DNS any, "
-                        "CFD-DEM and TFM mean)")
+                        help="any replicate, the replicate mean, or the fraction of replicates "
+                        "clustered by t_end (Kaplan-Meier; default: DNS any, CFD-DEM and TFM "
+                        "mean)")
     p_crit.add_argument("--dphi-threshold", type=float, default=None,
                         help="TFM: dphi_max must exceed it at t_end (default 0.01)")
     p_crit.add_argument("--slope-window", type=float, default=None,
@@ -387,10 +397,30 @@ def build_parser() -> argparse.ArgumentParser:
     p_crit.add_argument("--count-initial", action="store_true", default=None,
                         help="count a ratio at or above the threshold at the first output as an "
                         "onset there (the earlier rule; only to reproduce older tables)")
-    p_crit.add_argument("--sizes-csv", type=Path, required=True)
-    p_crit.add_argument("--summary-csv", type=Path, required=True)
-    p_crit.add_argument("--replicates-csv", type=Path)
-    p_crit.add_argument("--netcdf", type=Path)
+    p_crit.add_argument("--fraction-threshold", type=float, default=None,
+                        help="fraction rule: a size is unstable when the fraction clustered "
+                        "reaches it (default 0.5)")
+    p_crit.add_argument("--confidence", type=float, default=None,
+                        help="level of the bootstrap and growth-rate intervals (default 0.9)")
+    p_crit.add_argument("--bootstrap-samples", type=int, default=None,
+                        help="bootstrap resamples of the fraction rule's L*_c (default 1000)")
+    p_crit.add_argument("--bootstrap-seed", type=int, default=None,
+                        help="seed of the bootstrap (default 0)")
+    p_crit.add_argument("--growth-window", type=float, default=None,
+                        help="width in t* of the growth-rate fit of R1 and P1 (default 50)")
+    p_crit.add_argument("--sizes-csv", type=Path, help="per-size table")
+    p_crit.add_argument("--summary-csv", type=Path, help="per-condition table (L*_c)")
+    p_crit.add_argument("--replicates-csv", type=Path, help="per-run table")
+    p_crit.add_argument("--netcdf", type=Path, help="the per-size table as netCDF")
+    p_crit.add_argument("--time-csv", type=Path,
+                        help="L*_c(t*) from the first output to t_end under the chosen rule "
+                        "(columns t_star, critical_size, lower, upper, status, the condition)")
+    p_crit.add_argument("--with-fraction-rule", action="store_true",
+                        help="--time-csv holds the fraction rule's rows too")
+    p_crit.add_argument("--onsets-csv", type=Path,
+                        help="onset times of every run, censored where there is none")
+    p_crit.add_argument("--fractions-csv", type=Path,
+                        help="Kaplan-Meier fraction of replicates past each onset, per size")
     p_crit.set_defaults(func=_cmd_criteria)
 
     from hcsflow import run

@@ -41,6 +41,7 @@ target path, only a hidden temporary one.
 
 from __future__ import annotations
 
+import glob
 import numbers
 import os
 from collections.abc import Iterable, Mapping
@@ -55,6 +56,7 @@ from hcsflow._atomic import atomic_path
 from hcsflow._checks import UnreadableNetcdf, load_netcdf
 from hcsflow.backends import BACKENDS
 from hcsflow.provenance import netcdf_attrs, software_versions
+from hcsflow.snapshot import FINAL_STATE_SUFFIX
 
 #: The spectra definitions of the run files this version writes (:mod:`hcsflow.spectra`).
 SPECTRA_CONVENTION = _spectra.CONVENTION
@@ -566,6 +568,39 @@ def read_run(path: str | os.PathLike[str]) -> xr.Dataset:
     if problems:
         raise RunFileError(source, problems)
     return ds
+
+
+_GLOB_CHARS = frozenset("*?[")
+
+
+def run_paths(items: Iterable[str | os.PathLike[str]]) -> tuple[list[Path], list[Path]]:
+    """The run files named by ``items``: files, directories (every ``*.nc`` below them) or glob
+    patterns (``**`` allowed), in the order given (a directory's or pattern's files sorted).
+
+    Returns ``(runs, skipped)``: final states (``*.final.nc``, written beside every run file)
+    are not run files and go to ``skipped``. A name that is neither a file, a directory nor a
+    pattern with a match raises FileNotFoundError naming it.
+    """
+    found: list[Path] = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            found += sorted(path.rglob("*.nc"))
+        elif path.exists():
+            found.append(path)
+        elif _GLOB_CHARS & set(str(item)):
+            matches = sorted(Path(m) for m in glob.glob(str(item), recursive=True))
+            if not matches:
+                raise FileNotFoundError(f"no file matches {str(item)!r}")
+            found += [m for m in matches if m.is_file()]
+        else:
+            raise FileNotFoundError(f"no such run file or directory: {str(item)!r}")
+    runs = [p for p in found if not p.name.endswith(FINAL_STATE_SUFFIX)]
+    skipped = [p for p in found if p.name.endswith(FINAL_STATE_SUFFIX)]
+    if not runs:
+        raise FileNotFoundError("no run files among " + ", ".join(repr(str(i)) for i in items)
+                                + (f" ({len(skipped)} final state(s) only)" if skipped else ""))
+    return runs, skipped
 
 
 def open_runs(paths: Iterable[str | os.PathLike[str]]) -> list[xr.Dataset]:

@@ -32,10 +32,14 @@ KINDS: tuple[str, ...] = ("particles", "field")
 _XYZ = ("x", "y", "z")
 
 
+#: The end of a final state's name, beside its run file.
+FINAL_STATE_SUFFIX = ".final.nc"
+
+
 def final_state_path(out: str | os.PathLike[str]) -> Path:
     """Where the final state of the run writing ``out`` goes: ``<stem>.final.nc`` beside it."""
     out = Path(out)
-    return out.with_name(out.stem + ".final.nc")
+    return out.with_name(out.stem + FINAL_STATE_SUFFIX)
 
 
 def _attrs(kind: str, box_length: float, t_star: float, attrs: Mapping[str, Any]) -> dict:

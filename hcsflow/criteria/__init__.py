@@ -67,7 +67,6 @@ from hcsflow.criteria.assess import (
     assess,
     assess_many,
     assess_tables,
-    write_tables,
 )
 from hcsflow.criteria.critical_size import CONVENTIONS, STATUSES, critical_size
 from hcsflow.criteria.options import (
@@ -91,6 +90,13 @@ from hcsflow.criteria.series import (
     tail_slope,
     value_at,
 )
+from hcsflow.criteria.survival import Onsets, fraction_at, kaplan_meier
+from hcsflow.criteria.tables import write_tables
+from hcsflow.criteria.time_dependence import (
+    critical_size_time,
+    critical_size_time_table,
+    onset_tables,
+)
 
 __all__ = [
     "CONDITION_ATTRS",
@@ -106,16 +112,22 @@ __all__ = [
     "CriterionResult",
     "DphiCriterion",
     "Onset",
+    "Onsets",
     "RatioCriterion",
     "assess",
     "assess_many",
     "assess_tables",
     "condition_key",
     "critical_size",
+    "critical_size_time",
+    "critical_size_time_table",
     "first_crossing",
+    "fraction_at",
     "group_by_condition",
+    "kaplan_meier",
     "max_until",
     "onset",
+    "onset_tables",
     "options_record",
     "tail_slope",
     "value_at",

@@ -8,7 +8,7 @@ backend for its criterion (:mod:`hcsflow.criteria.rules`) and applies it under t
 
 from __future__ import annotations
 
-import os
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,9 +17,9 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from hcsflow._atomic import atomic_path
 from hcsflow.backends import BACKENDS
 from hcsflow.criteria.critical_size import critical_size
+from hcsflow.criteria.growth import run_growth, size_growth
 from hcsflow.criteria.options import OPTION_COLUMNS, CriteriaOptions, options_record
 from hcsflow.criteria.series import (
     CONDITION_ATTRS,
@@ -31,6 +31,7 @@ from hcsflow.criteria.series import (
     mean_series,
     replicate_series,
 )
+from hcsflow.criteria.survival import Onsets, fraction_at, fraction_critical_size, fraction_summary
 from hcsflow.output import T_END_RTOL, T_STAR_UNITS, check_variant, run_label, validate_run
 from hcsflow.provenance import netcdf_attrs, software_versions
 
@@ -127,7 +128,7 @@ class CriterionResult:
         return xr.Dataset(data_vars=data_vars, coords=coords, attrs=attrs_out)
 
 
-def _check_runs(runs: list[xr.Dataset], method: str | None, opt: CriteriaOptions) -> tuple:
+def check_runs(runs: list[xr.Dataset], method: str | None, opt: CriteriaOptions) -> tuple:
     """Check the runs of one condition; return ``(method, phi, restitution, re_t0, rho_star)``."""
     if not runs:
         raise ValueError("runs must hold at least one run, got none")
@@ -168,6 +169,21 @@ def _check_runs(runs: list[xr.Dataset], method: str | None, opt: CriteriaOptions
     return key
 
 
+def runs_by_size(runs: Sequence[xr.Dataset]) -> dict[float, list[xr.Dataset]]:
+    """The runs of one condition by box size (sizes increasing), each size's runs in replicate
+    order; ValueError for a replicate that appears twice at one size."""
+    by_size: dict[float, list[xr.Dataset]] = {}
+    for run in runs:
+        by_size.setdefault(key_float(run.attrs["box_length"]), []).append(run)
+    for size, group in by_size.items():
+        ids = [int(r.attrs["replicate"]) for r in group]
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        if dup:
+            raise ValueError(f"box_length = {size:g} has duplicate replicate(s) {dup}")
+        group.sort(key=lambda r: int(r.attrs["replicate"]))
+    return dict(sorted(by_size.items()))
+
+
 def assess(
     runs: Sequence[xr.Dataset],
     method: str | None = None,
@@ -200,31 +216,34 @@ def assess(
     """
     runs = list(runs)
     base = CriteriaOptions(t_end=t_end, **options)
-    run_method, phi, restitution, re_t0, rho_star = _check_runs(runs, method, base)
+    run_method, phi, restitution, re_t0, rho_star = check_runs(runs, method, base)
     method = run_method
     opt = base.for_method(method)
 
-    by_size: dict[float, list[xr.Dataset]] = {}
-    for run in runs:
-        by_size.setdefault(key_float(run.attrs["box_length"]), []).append(run)
-    for size, group in by_size.items():
-        ids = [int(r.attrs["replicate"]) for r in group]
-        dup = sorted({i for i in ids if ids.count(i) > 1})
-        if dup:
-            raise ValueError(f"box_length = {size:g} has duplicate replicate(s) {dup}")
+    by_size = runs_by_size(runs)
 
     criterion = BACKENDS[method].criterion
     size_rows: list[dict[str, Any]] = []
     rep_rows: list[dict[str, Any]] = []
+    onsets: list[Onsets] = []
     for size in sorted(by_size):
-        group = sorted(by_size[size], key=lambda r: int(r.attrs["replicate"]))
-        size_row, group_rows = _judge_size(size, group, criterion, opt)
+        size_row, group_rows, size_onsets = _judge_size(size, by_size[size], criterion, opt)
         size_rows.append(size_row)
         rep_rows.extend(group_rows)
+        onsets.append(size_onsets)
 
     sizes_df = pd.DataFrame(size_rows)
     reps_df = pd.DataFrame(rep_rows)
-    lc = critical_size(sizes_df["box_length"], sizes_df["unstable"], criterion.error_convention)
+    if opt.replicate_rule == "fraction":
+        found = fraction_critical_size(sorted(by_size), onsets, [opt.t_end],
+                                       opt.fraction_threshold, opt.confidence,
+                                       opt.bootstrap_samples, opt.bootstrap_seed)
+        lc = fraction_summary(found, 0, opt.fraction_threshold, opt.confidence)
+        convention = "interpolated"
+    else:
+        lc = critical_size(sizes_df["box_length"], sizes_df["unstable"],
+                           criterion.error_convention)
+        convention = criterion.error_convention
     summary: dict[str, Any] = {
         "method": method,
         "phi": phi,
@@ -242,7 +261,7 @@ def assess(
         "non_monotone_sizes": lc["non_monotone_sizes"],
         "n_sizes": len(size_rows),
         "n_runs": len(runs),
-        "error_convention": criterion.error_convention,
+        "error_convention": convention,
         "criterion": criterion.describe(opt),
         "onset_note": criterion.onset_note,
         "converted_runs": sum("spectra_converted_from" in r.attrs for r in runs),
@@ -252,34 +271,61 @@ def assess(
 
 
 def _judge_size(size: float, group: Sequence[xr.Dataset], criterion: Any, opt: CriteriaOptions
-                ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """The verdict on one box size from its replicates: the size's row and one row per run.
+                ) -> tuple[dict[str, Any], list[dict[str, Any]], Onsets]:
+    """The verdict on one box size from its replicates: the size's row, one row per run and
+    the replicates' onsets of the criterion (censored at each run's end).
 
     Every replicate is judged alone; the size is unstable if any is (``replicate_rule``
-    ``any``) or if the replicate-mean series is (``mean``).
+    ``any``), if the replicate-mean series is (``mean``), or if the Kaplan-Meier fraction of
+    replicates with an onset by ``t_end`` reaches ``fraction_threshold`` (``fraction``; the
+    size's onset times are then the times that fraction is reached).
     """
     strict = criterion.needs_slope
     per_rep, rep_rows = [], []
     for run in group:
         values = replicate_series(run, opt).evaluate(opt, strict_slope=strict)
         alone = criterion.unstable(values, opt)
-        per_rep.append({**values, "alone": alone})
+        growth = run_growth(run, values, opt, criterion.growth_anchor, criterion.theory_rate)
+        per_rep.append({**values, "alone": alone, **growth})
         rep_rows.append({"box_length": size, "replicate": int(run.attrs["replicate"]),
                          "seed": int(run.attrs["seed"]), **values,
-                         "meets_criterion_alone": alone})
+                         "meets_criterion_alone": alone, **growth})
     n_unstable = sum(v["alone"] for v in per_rep)
+    onsets = Onsets(np.array([v[criterion.onset_key] for v in per_rep], dtype=float),
+                    np.array([v["t_last"] for v in per_rep], dtype=float))
+    fraction = float(fraction_at(onsets, [opt.t_end])[0])
     mean_values = mean_series(group, opt).evaluate(
         opt, strict_slope=strict and opt.replicate_rule == "mean")
     if opt.replicate_rule == "any":
         row = _any_rule_row(per_rep, mean_values)
         is_unstable = n_unstable > 0
-    else:
+    elif opt.replicate_rule == "mean":
         row = mean_values
         is_unstable = criterion.unstable(row, opt)
+    else:
+        row = {**mean_values, **_fraction_onsets(per_rep, opt)}
+        is_unstable = fraction >= opt.fraction_threshold
     size_row = {"box_length": size, "n_replicates": len(group),
                 "state": "unstable" if is_unstable else "stable", "unstable": is_unstable,
-                **row, "n_replicates_unstable": n_unstable}
-    return size_row, rep_rows
+                **row, "n_replicates_unstable": n_unstable, "fraction_clustered": fraction,
+                **size_growth(per_rep, opt.confidence)}
+    return size_row, rep_rows, onsets
+
+
+def _fraction_onsets(per_rep: list[dict[str, Any]], opt: CriteriaOptions) -> dict[str, Any]:
+    """The fraction rule's onset times of a size: for each onset (``t_vv``, ``t_c``, ``t_c23``,
+    ``t_dphi``), the first time the Kaplan-Meier fraction of replicates past it reaches
+    ``fraction_threshold`` (NaN, flag ``never``, if it does not within the runs)."""
+    out: dict[str, Any] = {}
+    ends = np.array([v["t_last"] for v in per_rep], dtype=float)
+    for key in ("t_vv", "t_c", "t_c23", "t_dphi"):
+        times = np.array([v[key] for v in per_rep], dtype=float)
+        onsets = Onsets(times, ends)
+        candidates = np.unique(times[onsets.observed])
+        reached = candidates[fraction_at(onsets, candidates) >= opt.fraction_threshold]
+        out[key] = float(reached[0]) if reached.size else math.nan
+        out[f"{key}_flag"] = "crossed" if reached.size else "never"
+    return out
 
 
 def _with_condition(table: pd.DataFrame, summary: Mapping[str, Any]) -> pd.DataFrame:
@@ -313,36 +359,3 @@ def assess_tables(runs: Sequence[xr.Dataset], t_end: float = 200.0, **options: A
 def assess_many(runs: Sequence[xr.Dataset], **kwargs: Any) -> pd.DataFrame:
     """One summary row per condition among ``runs``; ``kwargs`` as for :func:`assess`."""
     return assess_tables(runs, **kwargs)[2]
-
-
-def write_tables(
-    runs: Sequence[xr.Dataset],
-    sizes_csv: str | os.PathLike[str],
-    summary_csv: str | os.PathLike[str],
-    netcdf: str | os.PathLike[str] | None = None,
-    replicates_csv: str | os.PathLike[str] | None = None,
-    **options: Any,
-) -> pd.DataFrame:
-    """:func:`assess_tables` written out, each file atomically; returns the summary table.
-
-    ``netcdf``: the per-size table as a Dataset along ``row``, the options in its attributes.
-    """
-    sizes, reps, summary = assess_tables(runs, **options)
-    with atomic_path(sizes_csv) as tmp:
-        sizes.to_csv(tmp, index=False)
-    with atomic_path(summary_csv) as tmp:
-        summary.to_csv(tmp, index=False)
-    if replicates_csv is not None:
-        with atomic_path(replicates_csv) as tmp:
-            reps.to_csv(tmp, index=False)
-    if netcdf is not None:
-        ds = xr.Dataset.from_dataframe(sizes.rename_axis("row"))
-        for col in ds.data_vars:
-            if ds[col].dtype == object:
-                ds[col] = ds[col].astype(str)
-        first = summary.iloc[0].to_dict()
-        ds.attrs.update(netcdf_attrs({k: first[k] for k in OPTION_COLUMNS}))
-        ds.attrs.update({"n_runs": len(runs), **software_versions()})
-        with atomic_path(netcdf) as tmp:
-            ds.to_netcdf(tmp, engine="netcdf4")
-    return summary

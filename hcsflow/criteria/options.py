@@ -19,8 +19,10 @@ from hcsflow.spectra import VARIANTS, spectrum_name, variant_definition
 MOMENTUM_PARTS: dict[str, str] = {"total": "P", "longitudinal": "P_long", "transverse": "P_trans"}
 #: ``by_t_end``: reached at or before t_end (the paper's verdict); ``at_t_end``: at t_end.
 TIME_RULES: tuple[str, ...] = ("by_t_end", "at_t_end")
-#: ``any``: one replicate suffices; ``mean``: the replicate-mean spectra (or dphi_max) decide.
-REPLICATE_RULES: tuple[str, ...] = ("any", "mean")
+#: ``any``: one replicate suffices; ``mean``: the replicate-mean spectra (or dphi_max) decide;
+#: ``fraction``: the fraction of replicates clustered by ``t_end`` (Kaplan-Meier, of the onset
+#: times) reaches ``fraction_threshold`` (:mod:`hcsflow.criteria.survival`).
+REPLICATE_RULES: tuple[str, ...] = ("any", "mean", "fraction")
 
 
 @dataclass(frozen=True)
@@ -36,12 +38,29 @@ class CriteriaOptions:
     dphi_threshold: float = 0.01
     slope_window: float = 10.0
     count_initial: bool = False
+    fraction_threshold: float = 0.5
+    confidence: float = 0.9
+    bootstrap_samples: int = 1000
+    bootstrap_seed: int = 0
+    growth_window: float = 50.0
 
     def __post_init__(self) -> None:
         for name, allow_zero in (("t_end", False), ("ratio_threshold", False),
-                                 ("dphi_threshold", True), ("slope_window", False)):
+                                 ("dphi_threshold", True), ("slope_window", False),
+                                 ("growth_window", False)):
             object.__setattr__(self, name, _check_positive(name, getattr(self, name),
                                                            allow_zero=allow_zero))
+        for name, closed in (("fraction_threshold", True), ("confidence", False)):
+            value = _check_positive(name, getattr(self, name))
+            if value > 1.0 or (value == 1.0 and not closed):
+                bound = "(0, 1]" if closed else "(0, 1)"
+                raise ValueError(f"{name} = {getattr(self, name)!r} must be a number in {bound}")
+            object.__setattr__(self, name, value)
+        for name, low in (("bootstrap_samples", 10), ("bootstrap_seed", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+                raise ValueError(f"{name} = {value!r} must be an integer >= {low}")
+            object.__setattr__(self, name, int(value))
         choices = {
             "spectrum": tuple(VARIANTS),
             "momentum": tuple(MOMENTUM_PARTS),
@@ -69,6 +88,13 @@ class CriteriaOptions:
                 f"time_rule = {rules['time_rule']!r} does not apply to method {method!r}: "
                 f"{criterion.time_rule_note}; use one of {list(criterion.time_rules)} or leave "
                 "it unset"
+            )
+        if rules["replicate_rule"] == "fraction" and rules["time_rule"] != (
+                criterion.paper_rules["time_rule"]):
+            raise ValueError(
+                f"time_rule = {rules['time_rule']!r} does not go with replicate_rule = "
+                "'fraction': the fraction rule counts the replicates whose onset is at or "
+                f"before t_end; leave time_rule unset for method {method!r}"
             )
         return replace(self, **rules)
 

@@ -15,12 +15,15 @@ the method.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+import numpy as np
+
 from hcsflow.criteria.critical_size import CONVENTIONS
 from hcsflow.criteria.options import TIME_RULES, CriteriaOptions
+from hcsflow.criteria.series import Series, dphi_criterion_over_time
 from hcsflow.spectra import variant_definition
 
 
@@ -34,10 +37,25 @@ class Criterion(Protocol):
     required_variables: tuple[str, ...]
     needs_slope: bool
     onset_note: str
+    #: the key of :meth:`hcsflow.criteria.series.Series.evaluate` that holds a series' onset of
+    #: this criterion (``t_c``, ``t_dphi``): the event the fraction rule counts
+    onset_key: str
+    #: the onset in words, for tables and captions
+    onset_text: str
+    #: where a run's growth-rate window lies (:mod:`hcsflow.criteria.growth`): after ``t_vv``
+    #: or ending at ``t_end``
+    growth_anchor: str
+    #: a linear theory's rate ``d ln R1/dt*`` for a run: ``(run attributes, t*) -> rate``, or None
+    theory_rate: Callable[[Mapping[str, Any], float], float] | None
 
     def unstable(self, values: Mapping[str, Any], opt: CriteriaOptions) -> bool:
         """Whether one series' values (:meth:`hcsflow.criteria.series.Series.evaluate`) are
         unstable by this criterion under ``opt``."""
+
+    def unstable_over_time(self, series: Series, at: np.ndarray, opt: CriteriaOptions
+                           ) -> np.ndarray:
+        """The verdict on one series at every time of ``at`` (``t*``), each exactly what
+        :meth:`unstable` reads with ``t_end`` at that time (bool array like ``at``)."""
 
     def describe(self, opt: CriteriaOptions) -> str:
         """The rule in words (recorded in every table)."""
@@ -53,6 +71,16 @@ def _onset_text(opt: CriteriaOptions) -> str:
     )
 
 
+def _fraction_text(opt: CriteriaOptions) -> str:
+    return f"the Kaplan-Meier fraction F >= {opt.fraction_threshold:g}"
+
+
+def _fraction_convention(opt: CriteriaOptions) -> str:
+    return (f"L_c where F crosses {opt.fraction_threshold:g}, linear in L* between the bracketing "
+            f"sizes, {opt.confidence:.0%} percentile bootstrap interval over replicates "
+            f"({opt.bootstrap_samples} resamples, seed {opt.bootstrap_seed})")
+
+
 @dataclass(frozen=True)
 class RatioCriterion:
     """Unstable when ``R1/R2`` reaches ``ratio_threshold``: at or before ``t_end``
@@ -65,6 +93,10 @@ class RatioCriterion:
     time_rule_note: str = ""
     required_variables: tuple[str, ...] = ()
     needs_slope: bool = False
+    onset_key: str = "t_c"
+    onset_text: str = "t*_c, the first rise of R1/R2 to the threshold"
+    growth_anchor: str = "t_vv"
+    theory_rate: Callable[[Mapping[str, Any], float], float] | None = None
 
     def __post_init__(self) -> None:
         _check(self)
@@ -74,8 +106,23 @@ class RatioCriterion:
             return bool(values["R1R2_t_end"] >= opt.ratio_threshold)
         return bool(values["t_c"] <= opt.t_end)
 
+    def unstable_over_time(self, series: Series, at: np.ndarray, opt: CriteriaOptions
+                           ) -> np.ndarray:
+        at = np.asarray(at, dtype=float)
+        ratio = series.ratios()["c"]
+        if opt.time_rule == "at_t_end":
+            with np.errstate(invalid="ignore"):
+                return np.interp(at, series.t, ratio) >= opt.ratio_threshold
+        t_c = series.evaluate(opt, strict_slope=False)["t_c"]
+        return np.isfinite(t_c) & (t_c <= at)
+
     def describe(self, opt: CriteriaOptions) -> str:
         m, thr, t_end = opt.mass_variable, opt.ratio_threshold, opt.t_end
+        if opt.replicate_rule == "fraction":
+            rule = (f"unstable if {_fraction_text(opt)} of the replicates' R1/R2 ({m}, "
+                    f"{variant_definition(opt.spectrum)}) reach {thr:g} at or before "
+                    f"t* = {t_end:g}")
+            return f"{rule}; {_fraction_convention(opt)}; {_onset_text(opt)}"
         who = ("the replicate mean mean(R1)/mean(R2)" if opt.replicate_rule == "mean"
                else "any replicate's R1/R2")
         when = (f"reaches {thr:g} at or before t* = {t_end:g}" if opt.time_rule == "by_t_end"
@@ -104,6 +151,11 @@ class DphiCriterion:
     )
     required_variables: tuple[str, ...] = ("dphi_max",)
     needs_slope: bool = True
+    onset_key: str = "t_dphi"
+    onset_text: str = ("t*_dphi, the first output at which dphi_max exceeds its threshold and "
+                       "rises over the slope window")
+    growth_anchor: str = "t_end"
+    theory_rate: Callable[[Mapping[str, Any], float], float] | None = None
 
     def __post_init__(self) -> None:
         _check(self)
@@ -113,8 +165,20 @@ class DphiCriterion:
             values["dphi_max_at_t_end"] > opt.dphi_threshold and values["dphi_max_slope"] > 0.0
         )
 
+    def unstable_over_time(self, series: Series, at: np.ndarray, opt: CriteriaOptions
+                           ) -> np.ndarray:
+        if series.dphi is None:
+            raise ValueError("the dphi_max criterion needs dphi_max in every run")
+        return dphi_criterion_over_time(series.t, series.dphi, at, opt.dphi_threshold,
+                                        opt.slope_window)
+
     def describe(self, opt: CriteriaOptions) -> str:
         t_end = opt.t_end
+        if opt.replicate_rule == "fraction":
+            rule = (f"unstable if {_fraction_text(opt)} of the replicates have met the dphi_max "
+                    f"criterion (dphi_max > {opt.dphi_threshold:g} and rising over "
+                    f"{opt.slope_window:g} t*) at some output up to t* = {t_end:g}")
+            return f"{rule}; {_fraction_convention(opt)}; {_onset_text(opt)}"
         who = "the replicate-mean" if opt.replicate_rule == "mean" else "any replicate's"
         rule = (
             f"unstable if {who} dphi_max at t* = {t_end:g} exceeds {opt.dphi_threshold:g} "

@@ -109,6 +109,40 @@ def tail_slope(t_star: np.ndarray, y: np.ndarray, t_end: float, window: float) -
     return float(np.sum(dt * (vs - vs.mean())) / np.sum(dt * dt))
 
 
+def dphi_criterion_over_time(t_star: np.ndarray, dphi: np.ndarray, at: np.ndarray,
+                             threshold: float, window: float) -> np.ndarray:
+    """The KT-TFM criterion judged at every time of ``at``: ``dphi_max(t) > threshold`` and the
+    least-squares slope of the output points in ``[t - window, t]`` (:func:`tail_slope`) > 0.
+
+    Exactly what the criterion reads with ``t_end = t`` (:class:`hcsflow.criteria.rules.
+    DphiCriterion`); where the window holds fewer than 2 points (the first output) it reads
+    False, so the initial state is never an onset. Returns a bool array like ``at``.
+    """
+    t = np.asarray(t_star, dtype=float)
+    d = np.asarray(dphi, dtype=float)
+    out = np.zeros(np.shape(at), dtype=bool)
+    for i, when in enumerate(np.asarray(at, dtype=float)):
+        if not value_at(t, d, when) > threshold:
+            continue
+        try:
+            out[i] = tail_slope(t, d, when, window) > 0.0
+        except ValueError:
+            out[i] = False
+    return out
+
+
+def dphi_onset(t_star: np.ndarray, dphi: np.ndarray, threshold: float, window: float) -> Onset:
+    """The KT-TFM onset: the first output time at which :func:`dphi_criterion_over_time` reads
+    unstable, i.e. ``dphi_max`` above ``threshold`` and rising over ``window`` (flag
+    ``crossed``; NaN with ``never`` if it never does). The time is that output's, not
+    interpolated: the slope is known only at output points."""
+    t = np.asarray(t_star, dtype=float)
+    hits = np.nonzero(dphi_criterion_over_time(t, dphi, t, threshold, window))[0]
+    if hits.size == 0:
+        return Onset(math.nan, "never")
+    return Onset(float(t[hits[0]]), "crossed")
+
+
 def _mode_ratio(values: np.ndarray, lo: int, hi: int) -> np.ndarray:
     """``values[:, lo-1] / values[:, hi-1]`` (modes counted from 1); NaN if too few modes."""
     if values.shape[1] < hi:
@@ -176,20 +210,26 @@ class Series:
     momentum: np.ndarray  # (n_t, 2) modes 1..2 of the momentum spectrum
     dphi: np.ndarray | None
 
+    def ratios(self) -> dict[str, np.ndarray]:
+        """``P1/P2`` (``vv``), ``R1/R2`` (``c``) and ``R2/R3`` (``c23``) at every output."""
+        return {
+            "vv": _mode_ratio(self.momentum, 1, 2),
+            "c": _mode_ratio(self.mass, 1, 2),
+            "c23": _mode_ratio(self.mass, 2, 3),
+        }
+
     def evaluate(self, opt: CriteriaOptions, *, strict_slope: bool) -> dict[str, Any]:
         """Onset times and flags, the ratios at the first output and at ``t_end``, the largest
-        ``R1/R2`` up to ``t_end``, and ``dphi_max``'s value and slope at ``t_end``.
+        ``R1/R2`` up to ``t_end``, ``dphi_max``'s value and slope at ``t_end``, its onset
+        ``t_dphi`` (:func:`dphi_onset`; NaN, flag ``never``, without ``dphi_max``) and the last
+        output time ``t_last`` (where a replicate without onset is censored).
 
         ``strict_slope``: raise when the slope window is too narrow (the TFM criterion needs the
         slope); otherwise the slope is NaN then (information only).
         """
         t_end, thr = opt.t_end, opt.ratio_threshold
-        ratios = {
-            "vv": _mode_ratio(self.momentum, 1, 2),
-            "c": _mode_ratio(self.mass, 1, 2),
-            "c23": _mode_ratio(self.mass, 2, 3),
-        }
-        out: dict[str, Any] = {}
+        ratios = self.ratios()
+        out: dict[str, Any] = {"t_last": float(self.t[-1])}
         for key, ratio in ratios.items():
             found = onset(self.t, ratio, thr, count_initial=opt.count_initial)
             out[f"t_{key}"] = found.time
@@ -200,7 +240,10 @@ class Series:
         out["ratio_c_max"] = max_until(self.t, ratios["c"], t_end)
         out["dphi_max_at_t_end"] = math.nan
         out["dphi_max_slope"] = math.nan
+        out["t_dphi"], out["t_dphi_flag"] = math.nan, "never"
         if self.dphi is not None:
+            found = dphi_onset(self.t, self.dphi, opt.dphi_threshold, opt.slope_window)
+            out["t_dphi"], out["t_dphi_flag"] = found.time, found.flag
             out["dphi_max_at_t_end"] = value_at(self.t, self.dphi, t_end)
             try:
                 out["dphi_max_slope"] = tail_slope(self.t, self.dphi, t_end, opt.slope_window)

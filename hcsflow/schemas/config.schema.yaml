@@ -70,9 +70,36 @@ $defs:
     type: string
     enum: [by_t_end, at_t_end]
   replicate_rule:
-    description: '"any": a size is unstable if any replicate alone is; "mean": the rule is applied to the replicate-mean spectra (or dphi_max).'
+    description: >
+      "any": a size is unstable if any replicate alone is; "mean": the rule is applied to the
+      replicate-mean spectra (or dphi_max); "fraction": the Kaplan-Meier fraction of replicates
+      whose onset (t*_c; for the KT-TFM t*_dphi) is at or before t_end reaches
+      fraction_threshold, and L*_c is where that fraction crosses it, with a bootstrap interval
+      (docs/criteria.md). The fraction rule does not grow with the replicate count.
     type: string
-    enum: [any, mean]
+    enum: [any, mean, fraction]
+  fraction_threshold:
+    description: 'Fraction rule: a size is unstable when the fraction of replicates clustered by t_end reaches it.'
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1
+  confidence:
+    description: Level of the fraction rule's bootstrap interval of L*_c and of the growth-rate intervals.
+    type: number
+    exclusiveMinimum: 0
+    exclusiveMaximum: 1
+  bootstrap_samples:
+    description: Bootstrap resamples (replicates drawn with replacement within each size) of the fraction rule's L*_c.
+    type: integer
+    minimum: 10
+  bootstrap_seed:
+    description: Seed of the bootstrap, so that the interval is reproducible.
+    type: integer
+    minimum: 0
+  growth_window:
+    description: Width in t* of the least-squares fit of the exponential growth rate of R1 and P1 (after t*_vv; for the KT-TFM the window that ends at t_end).
+    type: number
+    exclusiveMinimum: 0
   ratio_threshold:
     description: Critical value of R1/R2 (clustering) and P1/P2 (velocity vortex).
     type: number
@@ -201,6 +228,11 @@ properties:
             dphi_threshold: {$ref: "#/$defs/dphi_threshold"}
             slope_window: {$ref: "#/$defs/slope_window"}
             count_initial: {$ref: "#/$defs/count_initial"}
+            fraction_threshold: {$ref: "#/$defs/fraction_threshold"}
+            confidence: {$ref: "#/$defs/confidence"}
+            bootstrap_samples: {$ref: "#/$defs/bootstrap_samples"}
+            bootstrap_seed: {$ref: "#/$defs/bootstrap_seed"}
+            growth_window: {$ref: "#/$defs/growth_window"}
 
   figures:
     description: The conditions the study's figures show (Figs. 1-3 of the paper); each figure draws whatever runs the studies hold there.
@@ -291,6 +323,11 @@ properties:
       dphi_threshold: {$ref: "#/$defs/dphi_threshold", default: 0.01}
       slope_window: {$ref: "#/$defs/slope_window", default: 10.0}
       count_initial: {$ref: "#/$defs/count_initial", default: false}
+      fraction_threshold: {$ref: "#/$defs/fraction_threshold", default: 0.5}
+      confidence: {$ref: "#/$defs/confidence", default: 0.9}
+      bootstrap_samples: {$ref: "#/$defs/bootstrap_samples", default: 1000}
+      bootstrap_seed: {$ref: "#/$defs/bootstrap_seed", default: 0}
+      growth_window: {$ref: "#/$defs/growth_window", default: 50.0}
 
   dns:
     description: Numerical settings of the lattice-Boltzmann DNS.

@@ -13,10 +13,12 @@ two-fluid model of :mod:`hcsflow.backends.tfm.gtsh`, and ``openfoam``, OpenFOAM 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 from typing import Any
 
+from hcsflow import gtsh, linear_stability
 from hcsflow.backends.base import Estimate, SolverFailed
 from hcsflow.backends.tfm.settings import INITIAL_KINDS, TfmSettings
 from hcsflow.case import RunCase
@@ -34,6 +36,26 @@ _GTSH_CELL_UPDATES_PER_S = 1.0e6
 _GTSH_START_SECONDS = 3.0
 
 
+def r1_growth_rate(attrs: Any, t_star: float) -> float:
+    """The GTSH linear theory's growth rate ``d ln R1/dt*`` of a KT-TFM run at HCSt time
+    ``t*`` (``sqrt(T0)/d``): twice the quasi-static rate of the solids-fraction amplitude of
+    the dominant longitudinal (clustering) mode
+    (:func:`hcsflow.linear_stability.simulation_growth_rate`, two-fluid gas), the larger of
+    the shell's two wavenumbers ``2 pi/L*`` and ``2 pi sqrt(2)/L*`` (``R1`` sums over
+    ``round(|n|) = 1``: ``|n| = 1`` and ``sqrt(2)``), with the run's ``e``, ``rho*``,
+    ``Re_T0``, ``tfm.eps_m`` and ``tfm.k_form`` (NaN for a file without those settings)."""
+    if "tfm.eps_m" not in attrs or "tfm.k_form" not in attrs:
+        return math.nan
+    params = gtsh.GtshParameters(float(attrs["restitution"]), float(attrs["rho_star"]),
+                                 float(attrs["re_t0"]), float(attrs["tfm.eps_m"]),
+                                 str(attrs["tfm.k_form"]))
+    k1 = 2.0 * math.pi / float(attrs["box_length"])
+    return 2.0 * max(
+        linear_stability.simulation_growth_rate(k, t_star, float(attrs["phi"]), params,
+                                                "longitudinal", "solids_fraction")
+        for k in (k1, math.sqrt(2.0) * k1))
+
+
 class TfmBackend:
     """The GTSH two-fluid model (:mod:`.gtsh`, ``tfm.solver = gtsh``) or OpenFOAM v1912
     ``reactingTwoPhaseEulerFoam`` with kinetic theory (:mod:`.runner`, ``openfoam``)."""
@@ -41,7 +63,7 @@ class TfmBackend:
     name = "tfm"
     title = "KT-TFM (GTSH two-fluid model; or OpenFOAM reactingTwoPhaseEulerFoam)"
     settings_type = TfmSettings
-    criterion = DphiCriterion()
+    criterion = DphiCriterion(theory_rate=r1_growth_rate)
     #: ``--initial`` may also name these instead of a file.
     initial_kinds = INITIAL_KINDS
 

@@ -1,0 +1,65 @@
+"""The criteria's tables written out: per size, per run, per condition, ``L*_c(t*)``, the
+onset times and the fractions clustered (each file atomically)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import pandas as pd
+import xarray as xr
+
+from hcsflow._atomic import atomic_path
+from hcsflow.criteria import time_dependence
+from hcsflow.criteria.assess import assess_tables
+from hcsflow.criteria.options import OPTION_COLUMNS
+from hcsflow.provenance import netcdf_attrs, software_versions
+
+
+def write_tables(
+    runs: Sequence[xr.Dataset],
+    sizes_csv: str | os.PathLike[str] | None,
+    summary_csv: str | os.PathLike[str] | None,
+    netcdf: str | os.PathLike[str] | None = None,
+    replicates_csv: str | os.PathLike[str] | None = None,
+    time_csv: str | os.PathLike[str] | None = None,
+    onsets_csv: str | os.PathLike[str] | None = None,
+    fractions_csv: str | os.PathLike[str] | None = None,
+    *,
+    with_fraction: bool = False,
+    **options: Any,
+) -> pd.DataFrame:
+    """:func:`assess_tables` written out, each file atomically (a path of None: not written);
+    returns the summary table.
+
+    ``netcdf``: the per-size table as a Dataset along ``row``, the options in its attributes.
+    ``time_csv``: ``L*_c(t*)`` (:func:`hcsflow.criteria.time_dependence.
+    critical_size_time_table`; ``with_fraction``: the fraction rule's rows too);
+    ``onsets_csv``, ``fractions_csv``: the onset times of every run and the Kaplan-Meier
+    fractions per size (:func:`hcsflow.criteria.time_dependence.onset_tables`).
+    """
+    sizes, reps, summary = assess_tables(runs, **options)
+    tables: list[tuple[Any, pd.DataFrame]] = [(sizes_csv, sizes), (summary_csv, summary),
+                                              (replicates_csv, reps)]
+    if time_csv is not None:
+        tables.append((time_csv, time_dependence.critical_size_time_table(
+            runs, with_fraction=with_fraction, **options)))
+    if onsets_csv is not None or fractions_csv is not None:
+        onsets, fractions = time_dependence.onset_tables(runs, **options)
+        tables += [(onsets_csv, onsets), (fractions_csv, fractions)]
+    for path, table in tables:
+        if path is not None:
+            with atomic_path(path) as tmp:
+                table.to_csv(tmp, index=False)
+    if netcdf is not None:
+        ds = xr.Dataset.from_dataframe(sizes.rename_axis("row"))
+        for col in ds.data_vars:
+            if ds[col].dtype == object:
+                ds[col] = ds[col].astype(str)
+        first = summary.iloc[0].to_dict()
+        ds.attrs.update(netcdf_attrs({k: first[k] for k in OPTION_COLUMNS}))
+        ds.attrs.update({"n_runs": len(runs), **software_versions()})
+        with atomic_path(netcdf) as tmp:
+            ds.to_netcdf(tmp, engine="netcdf4")
+    return summary
