@@ -6,6 +6,8 @@ figure kind:
 - :mod:`.critical_size`: the paper's Fig. 1 (``fig1_critical_size_phi``, ``L*_c`` against phi)
   and Fig. 2 (``fig2_critical_size_re``, ``L*_c`` against ``Re_T0``) from the critical-size
   tables;
+- :mod:`.critical_size_time`: ``L*_c`` against the observation time ``t*`` under the fraction
+  rule and the method's own rule (``critical_size_time_figure``);
 - :mod:`.onset_times`: the paper's Fig. 3 (``fig3_onset_times``, ``t*_vv`` and ``t*_c`` against
   ``L*``) from the stability tables;
 - :mod:`.stability`: the linear-theory ``L*_c`` (vortex, clustering) against phi at ``t* = 0``
@@ -31,6 +33,7 @@ _EXPORTS: dict[str, str] = {
     "fig1_critical_size_phi": "critical_size",
     "fig2_critical_size_re": "critical_size",
     "critical_size_rows": "critical_size",
+    "critical_size_time_figure": "critical_size_time",
     "fig3_onset_times": "onset_times",
     "linear_stability_figure": "stability",
     "diagnostics": "diagnostics",

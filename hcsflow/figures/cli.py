@@ -1,6 +1,7 @@
 """The ``hcsflow figure`` subcommands of the study's figures (``hcst`` is in :mod:`hcsflow.cli`).
 
-``critical-size`` (Figs. 1 and 2), ``onset-times`` (Fig. 3), ``stability`` (the linear-theory
+``critical-size`` (Figs. 1 and 2), ``critical-size-time`` (``L*_c(t*)``), ``onset-times``
+(Fig. 3), ``stability`` (the linear-theory
 ``L*_c`` against phi), ``diagnostics`` and ``snapshot``;
 :func:`register_cli` adds them to the ``figure`` sub-parsers. The figure modules (matplotlib,
 pyvista) are imported only when a subcommand runs. Each prints the files it wrote and the
@@ -46,6 +47,15 @@ def _cmd_critical_size(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_critical_size_time(args: argparse.Namespace) -> int:
+    from hcsflow.figures.critical_size_time import critical_size_time_figure
+
+    result = critical_size_time_figure(args.tables, args.out, data=args.data,
+                                       mark_t_star=args.mark_t_star)
+    _write_caption(args, result)
+    return 0
+
+
 def _cmd_onset_times(args: argparse.Namespace) -> int:
     from hcsflow.figures.onset_times import fig3_onset_times
 
@@ -77,7 +87,8 @@ def _cmd_diagnostics(args: argparse.Namespace) -> int:
     from hcsflow.output import open_runs
 
     runs = open_runs(args.runs)
-    result = diagnostics(runs, args.out, spectrum=args.spectrum, data=args.data)
+    result = diagnostics(runs, args.out, spectrum=args.spectrum, data=args.data,
+                         t_end=args.t_end, growth_window=args.growth_window)
     _write_caption(args, result)
     return 0
 
@@ -104,7 +115,8 @@ def _outputs(p: argparse.ArgumentParser, data_help: str) -> None:
 
 
 def register_cli(figure_sub: argparse._SubParsersAction) -> None:
-    """Add ``critical-size``, ``onset-times``, ``stability``, ``diagnostics`` and ``snapshot``
+    """Add ``critical-size``, ``critical-size-time``, ``onset-times``, ``stability``,
+    ``diagnostics`` and ``snapshot``
     to the ``hcsflow figure`` sub-parsers ``figure_sub``."""
     from hcsflow.spectra import VARIANTS
 
@@ -127,6 +139,18 @@ def register_cli(figure_sub: argparse._SubParsersAction) -> None:
                    help="density ratio to show (default: the tables' only one)")
     _outputs(p, "CSV of the plotted numbers (default: <first --out stem>.csv)")
     p.set_defaults(func=_cmd_critical_size)
+
+    p = figure_sub.add_parser(
+        "critical-size-time", help="L*_c against the time t* at which the runs are judged",
+        description="L*_c(t*) of every condition (a panel each) and method (a colour each) "
+        "from L*_c(t*) tables: the fraction rule with its bootstrap interval, and the "
+        "method's own rule with its bounds.")
+    p.add_argument("--tables", type=Path, nargs="+", required=True,
+                   help="L*_c(t*) tables, results/tables/<study>_critical_size_time.csv")
+    p.add_argument("--mark-t-star", type=float, default=200.0,
+                   help="decision time to mark (default 200, the paper's)")
+    _outputs(p, "CSV of the plotted rows (default: <first --out stem>.csv)")
+    p.set_defaults(func=_cmd_critical_size_time)
 
     p = figure_sub.add_parser(
         "onset-times", help="Fig. 3: t*_vv and t*_c against L* at one condition",
@@ -172,6 +196,11 @@ def register_cli(figure_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=Path, nargs="+", required=True, help="run files of one condition")
     p.add_argument("--spectrum", choices=list(VARIANTS), default="sum",
                    help="spectrum variant of the ratios (default: shell sums)")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="decision time of the criteria, where the KT-TFM's growth window ends "
+                   "(default: the shortest run's end)")
+    p.add_argument("--growth-window", type=float, default=50.0,
+                   help="width in t* of the growth-rate fits of R1 (default 50)")
     _outputs(p, "netCDF of the plotted numbers (default: <first --out stem>.nc)")
     p.set_defaults(func=_cmd_diagnostics)
 

@@ -58,6 +58,8 @@ _CONVENTION_TEXT = {
     "symmetric": "L*_c -/+ error (L*_c the smallest unstable size, error its distance to the "
                  "largest stable size below it)",
     "bounds": "from the largest stable to the smallest unstable size (L*_c their mean)",
+    "interpolated": "the bootstrap interval over replicates of the fraction rule (L*_c where "
+                    "the fraction clustered crosses its threshold, linear in L*)",
 }
 
 

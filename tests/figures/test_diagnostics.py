@@ -54,7 +54,9 @@ def test_particle_runs(particle_runs, tmp_path):
                                rtol=1e-12)
 
     axes = [ax for ax in result.figure.axes if ax.get_visible() and ax.lines]
-    assert len(axes) == 3  # T/T0, R1/R2, P1/P2; no dphi_max
+    assert len(axes) == 4  # T/T0, R1/R2, P1/P2, R1; no dphi_max
+    # no P1/P2 crossing in these runs: no growth window
+    assert np.isnan(ds["R1_rate"].values).all()
     t_ax, r_ax = axes[0], axes[1]
     labels = [line.get_label() for line in t_ax.get_lines()]
     assert "HCSt closed form" in labels and "L* = 10 (3 rep.)" in labels
@@ -76,10 +78,32 @@ def test_tfm_runs_show_dphi_max(tmp_path):
     np.testing.assert_allclose(ds["dphi_max_mean"].sel(box_length=12.0).values,
                                0.005 + 0.012 * T / 20.0, rtol=1e-12)
     axes = [ax for ax in result.figure.axes if ax.get_visible() and ax.lines]
-    assert len(axes) == 4
+    assert len(axes) == 5
     # the 1% line
-    assert any(np.all(np.asarray(ln.get_ydata()) == 0.01) for ln in axes[3].get_lines())
+    assert any(np.all(np.asarray(ln.get_ydata()) == 0.01) for ln in axes[4].get_lines())
     assert (tmp_path / "numbers.nc").is_file()
+
+
+def test_growth_fits_are_drawn(tmp_path):
+    """R1 = 0.2 exp(0.05 t*) (mass modes 2, 3 grow alike) and P1/P2 crossing 1 at t* 5: each
+    replicate's fit over 10 t* from its t*_vv gives 0.05 and is drawn over that window."""
+    runs = []
+    for rep in range(2):
+        run = make_run("cfd_dem", 8.0, rep, t=T, ratio_c=np.full(T.size, 0.3),
+                       ratio_vv=0.8 + 0.04 * T)
+        for name in [n for n in run.data_vars if n.startswith("R")]:
+            run[name] = (run[name].dims, run[name].values * np.exp(0.05 * T)[:, None],
+                         run[name].attrs)
+        runs.append(run)
+    result = diagnostics(runs, [tmp_path / "g.png"], growth_window=10.0)
+    ds = result.table
+    np.testing.assert_allclose(ds["R1_rate"].values, 0.05, rtol=1e-9)
+    np.testing.assert_allclose(ds["growth_t_start"].values, 5.0, rtol=1e-12)
+    np.testing.assert_allclose(ds["growth_t_stop"].values, 15.0, rtol=1e-12)
+    r1_axis = next(ax for ax in result.figure.axes if ax.get_title().startswith("R1:"))
+    fits = [ln for ln in r1_axis.get_lines() if ln.get_color() == "k"]
+    assert len(fits) == 2 and fits[0].get_xdata()[0] == 5.0
+    assert "rate 0.05" in r1_axis.get_lines()[0].get_label()
 
 
 def test_mixed_conditions_are_refused(tmp_path):

@@ -158,6 +158,10 @@ def critical_size_tables():
     return [f"results/tables/{name}_critical_size.csv" for name in STUDIES]
 
 
+def critical_size_time_tables():
+    return [f"results/tables/{name}_critical_size_time.csv" for name in STUDIES]
+
+
 def stability_tables():
     return [f"results/tables/{name}_stability.csv" for name in STUDIES]
 
@@ -196,7 +200,7 @@ def fig3_has_data():
 def figure_outputs():
     """Every figure of the config's studies (Fig. 3 where it has data)."""
     out = ["results/figures/fig1_critical_size_phi.png", "results/figures/fig2_critical_size_re.png",
-           "results/figures/linear_stability.png"]
+           "results/figures/linear_stability.png", "results/figures/critical_size_time.png"]
     if fig3_has_data():
         out.append("results/figures/fig3_onset_times.png")
     out += [f"results/figures/diagnostics/{study}/{condition}.png"

@@ -1,4 +1,5 @@
-# Stability by the paper's criterion of each study's method, and L*_c per condition. The
+# Stability by the paper's criterion of each study's method, and L*_c per condition; L*_c(t*)
+# under that rule and the fraction rule, the onset times and the fractions clustered. The
 # options come from the config's `criteria` section and the study's overrides; every run file
 # holds all spectrum variants, so `hcsflow criteria` can re-judge them without rerunning.
 
@@ -10,7 +11,9 @@ def criteria_args(wildcards):
         "--t-end", c["t_end"], "--spectrum", c["spectrum"], "--momentum", c["momentum"],
         "--ratio-threshold", c["ratio_threshold"], "--time-rule", c["time_rule"],
         "--replicate-rule", c["replicate_rule"], "--dphi-threshold", c["dphi_threshold"],
-        "--slope-window", c["slope_window"],
+        "--slope-window", c["slope_window"], "--fraction-threshold", c["fraction_threshold"],
+        "--confidence", c["confidence"], "--bootstrap-samples", c["bootstrap_samples"],
+        "--bootstrap-seed", c["bootstrap_seed"], "--growth-window", c["growth_window"],
     ]
     if c["count_initial"]:
         args.append("--count-initial")
@@ -27,6 +30,10 @@ rule stability:
                        subcategory="{study}", caption="../report/critical_size.rst"),
         nc="results/tables/{study}_stability.nc",
         replicates="results/tables/{study}_replicates.csv",
+        time=report("results/tables/{study}_critical_size_time.csv", category="Stability",
+                    subcategory="{study}", caption="../report/critical_size_time_table.rst"),
+        onsets="results/tables/{study}_onsets.csv",
+        fractions="results/tables/{study}_fraction_clustered.csv",
     params:
         args=criteria_args,
     log:
@@ -40,4 +47,5 @@ rule stability:
     shell:
         "{HCSFLOW} criteria {input} {params.args} --sizes-csv {output.sizes}"
         " --summary-csv {output.summary} --replicates-csv {output.replicates}"
-        " --netcdf {output.nc} > {log} 2>&1"
+        " --netcdf {output.nc} --time-csv {output.time} --with-fraction-rule"
+        " --onsets-csv {output.onsets} --fractions-csv {output.fractions} > {log} 2>&1"

@@ -81,6 +81,29 @@ rule fig2_critical_size_re:
         " --out {output.png} {output.svg} --data {output.csv} > {log} 2>&1"
 
 
+rule critical_size_time:
+    input:
+        critical_size_time_tables(),
+    output:
+        png=report("results/figures/critical_size_time.png", category="Figures",
+                   caption="../report/critical_size_time.rst"),
+        svg="results/figures/critical_size_time.svg",
+        csv="results/figures/critical_size_time.csv",
+    params:
+        caption=lambda w: studies_text(),
+    log:
+        "logs/figures/critical_size_time.log",
+    benchmark:
+        "benchmarks/figures/critical_size_time.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "{HCSFLOW} figure critical-size-time --tables {input}"
+        " --out {output.png} {output.svg} --data {output.csv} > {log} 2>&1"
+
+
 rule fig3_onset_times:
     input:
         stability_tables(),
@@ -119,6 +142,8 @@ rule diagnostics:
         nc="results/figures/diagnostics/{study}/{condition}.nc",
     params:
         caption=lambda w: studies_text(lambda s: s["name"] == w.study),
+        t_end=lambda w: STUDIES[w.study]["criteria"]["t_end"],
+        growth_window=lambda w: STUDIES[w.study]["criteria"]["growth_window"],
     log:
         "logs/figures/diagnostics/{study}/{condition}.log",
     benchmark:
@@ -129,7 +154,8 @@ rule diagnostics:
         runtime=10,
     shell:
         "{HCSFLOW} figure diagnostics --runs {input} --out {output.png} {output.svg}"
-        " --data {output.nc} > {log} 2>&1"
+        " --data {output.nc} --t-end {params.t_end} --growth-window {params.growth_window}"
+        " > {log} 2>&1"
 
 
 rule snapshot:
