@@ -15,48 +15,49 @@ theory:
   eps_m: 0.01          # lubrication cut-off in R0(phi)
   t_end: 1000.0        # last t* of the figure
 
-# Sweeps of simulation runs (one method each), small enough for a laptop: the three methods on
-# shared conditions (Re_T0 5, e 0.8, phi 0.2 and 0.3) so that Fig. 1 compares them, CFD-DEM also
-# at Re_T0 10 for Fig. 2. t_end and the replicates are below the paper's (200; 10 CFD-DEM, 5 DNS),
-# so the tables and figures show the machinery, not the paper's L*_c (config/paper.yaml is the
-# paper's study; `hcsflow estimate CONFIG` prints the cost of either).
+# Sweeps of simulation runs (one method each), small enough for a laptop. The CFD-DEM at one of
+# the paper's conditions at the paper's decision time (phi 0.3, e 0.8, t* 200) with 5
+# replicates (the paper: 10), at Re_T0 5 and 10 for Fig. 2; the KT-TFM at the same conditions
+# (3 replicates; the paper: 1 run per size); the DNS only as a small demonstration (t* 10, far
+# below the paper's 200). config/paper.yaml is the paper's study; `hcsflow estimate CONFIG`
+# prints the cost of either.
 studies:
-  - name: cfd_dem_small
+  - name: cfd_dem_re5
     method: cfd_dem
-    phi: [0.2, 0.3]
+    phi: [0.3]
     restitution: [0.8]
     re_t0: [5]
-    box_length: [6, 12, 18, 24]
-    replicates: 3
-    t_end: 80
+    box_length: [6, 8, 10, 12, 16]
+    replicates: 5
+    t_end: 200
   - name: cfd_dem_re10
     method: cfd_dem
     phi: [0.3]
     restitution: [0.8]
     re_t0: [10]
-    box_length: [6, 12, 18, 24]
+    box_length: [8, 10, 12, 16]
+    replicates: 5
+    t_end: 200
+  - name: tfm_phi03_e08
+    method: tfm
+    phi: [0.3]
+    restitution: [0.8]
+    re_t0: [5, 10]
+    box_length: [8, 12, 16]
     replicates: 3
-    t_end: 80
+    t_end: 200
   - name: dns_small
     method: dns
-    phi: [0.2, 0.3]
+    phi: [0.3]
     restitution: [0.8]
     re_t0: [5]
     box_length: [4, 6]
     replicates: 2
     t_end: 10          # far below the paper's 200, so that it finishes in minutes
     settings: {resolution: 8}
-  - name: tfm_small
-    method: tfm
-    phi: [0.2, 0.3]
-    restitution: [0.8]
-    re_t0: [5]
-    box_length: [8, 12, 16]
-    replicates: 1
-    t_end: 40
 
 # What the figures show (the paper's: Fig. 1 e 0.9 and 0.8 at Re_T0 5; Fig. 3 phi 0.3, e 0.9, Re_T0 5).
-# The default studies hold e 0.8 only, so the figures show that.
+# The default studies hold phi 0.3, e 0.8 only, so the figures show that.
 figures:
   fig1: {re_t0: 5, restitution: [0.8]}
   fig2: {phi: [0.3], restitution: [0.8]}
@@ -74,6 +75,10 @@ cfd_dem:
 # rerunning them; see docs/criteria.md.
 criteria:
   spectrum: sum          # shell sums over round(|n|) = m; floor | average | axis are variants
+  # the fraction rule of the L*_c(t*) tables (tables/<study>_critical_size_time.csv):
+  fraction_threshold: 0.5   # unstable when half the replicates have clustered by t*
+  confidence: 0.9           # level of its bootstrap interval (and of the growth-rate intervals)
+  growth_window: 50         # t* of the growth-rate fit of R1 and P1 after t*_vv
   dns: {time_rule: by_t_end, replicate_rule: any}       # any replicate reaches R1/R2 >= 1
   cfd_dem: {time_rule: by_t_end, replicate_rule: mean}  # mean(R1)/mean(R2) reaches 1
   tfm: {replicate_rule: mean}                           # dphi_max > 1% and rising at t_end

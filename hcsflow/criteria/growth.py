@@ -11,9 +11,9 @@ window starts at the run's first rise of ``P1/P2`` to the threshold (``t*_vv``: 
 that follows the velocity vortices) and lasts ``growth_window``, cut at the run's end; none
 without a vortex onset (flag ``no_vortex_onset``). The KT-TFM, whose filtered initial field
 starts with ``P1/P2`` far above 1, has no vortex onset: its criterion's window ends at
-``t_end``, where its verdict is taken (``growth_anchor = "t_end"``; cut at the first output). A criterion that carries a
-linear theory (``theory_rate``) gives that theory's rate of ``R1`` at the window's middle beside
-the fit. At least 3 outputs must fall in the window (NaN
+``t_end``, where its verdict is taken (``growth_anchor = "t_end"``; cut at the first output).
+A criterion that carries a linear theory (``theory_rate``) gives that theory's rate of ``R1`` at
+the window's middle beside the fit. At least 3 outputs must fall in the window (NaN
 otherwise, with ``growth_flag`` saying why).
 """
 

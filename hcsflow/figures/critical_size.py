@@ -167,6 +167,31 @@ def _draw_panel(ax: Any, rows: pd.DataFrame, x_name: str, dodge: float,
                         gid=f"{method}:arrow_{row['arrow']}")
 
 
+def re_trend_notes(rows: pd.DataFrame) -> list[str]:
+    """Where a method's ``L*_c`` falls as ``Re_T0`` rises at one (phi, e): the paper's Fig. 2
+    trend is the opposite ("L*_c decreases with decreasing e and Re_T0"). Compared by the drawn
+    value (``L_c``, or the bound of an open condition); a fall that the bounds also show
+    (the higher Re_T0's upper bound below the lower one's lower bound) is called certain."""
+    notes = []
+    drawn = rows[rows["drawn"]]
+    for (method, phi, e), part in drawn.groupby(["method", "phi", "restitution"], sort=True):
+        part = part.sort_values("re_t0")
+        values = part[["re_t0", "y", "L_c_lower", "L_c_upper", "arrow"]].to_numpy()
+        for (re_a, y_a, lo_a, _hi_a, arrow_a), (re_b, y_b, _lo_b, hi_b, arrow_b) in zip(
+                values[:-1], values[1:], strict=True):
+            falls = float(y_b) < float(y_a)
+            if not falls or (arrow_a == "down" and arrow_b == "down"):
+                continue
+            certain = np.isfinite(float(hi_b)) and np.isfinite(float(lo_a)) and (
+                float(hi_b) < float(lo_a) or (arrow_b == "down" and float(y_b) <= float(lo_a)))
+            notes.append(
+                f"{method_style(str(method))['label']} at phi {float(phi):g}, e {float(e):g}: "
+                f"L*_c falls from {float(y_a):g} at Re_T0 {float(re_a):g} to {float(y_b):g} at "
+                f"Re_T0 {float(re_b):g}, against the paper's trend (L*_c grows with Re_T0)"
+                + ("; the bounds do not overlap" if certain else "; within the bounds"))
+    return notes
+
+
 def _critical_size_figure(
     summaries: Sequence[str | os.PathLike[str] | pd.DataFrame],
     outputs: Sequence[str | os.PathLike[str]],
@@ -272,6 +297,13 @@ def _critical_size_figure(
     fig.tight_layout()
 
     caption = _caption(title, rows, methods, n_ignored)
+    if x_name == "re_t0":
+        notes = re_trend_notes(rows)
+        if notes:
+            caption += " " + " ".join(n + "." for n in notes)
+            fig.text(0.01, 0.005, "\n".join(textwrap.wrap("; ".join(notes), width + 20)),
+                     fontsize=7, color="#a00", va="bottom")
+            fig.subplots_adjust(bottom=min(0.3, 0.13 + 0.03 * len(notes)))
     columns = ["panel", "method", "phi", "restitution", "re_t0", "rho_star", "x", "x_plot",
                "status", "error_convention", "L_c", "L_c_lower", "L_c_upper", "error", "y",
                "bar_lower", "bar_upper", "arrow", "drawn", "note",

@@ -181,3 +181,20 @@ def test_command_line(tables, tmp_path, capsys):
         main(["figure", "critical-size", "--summaries", str(tables[0]), "--kind", "x",
               "--out", out[0]])
     assert err.value.code == 2
+
+
+def test_fig2_names_a_fall_against_the_papers_trend(tmp_path):
+    """The paper: L*_c grows with Re_T0. A CFD-DEM L*_c falling from 15 [12, 18] at Re_T0 5
+    to 9 [6, 10] at 10 is named in the caption (bounds apart); a rising one is not."""
+    from hcsflow.figures.critical_size import fig2_critical_size_re
+    from tests.figures.synthetic import frame, summary_row
+
+    rows = [summary_row("cfd_dem", 0.3, 0.8, 5, status="bracketed", L_c=15, lower=12, upper=18),
+            summary_row("cfd_dem", 0.3, 0.8, 10, status="bracketed", L_c=8, lower=6, upper=10),
+            summary_row("tfm", 0.3, 0.8, 5, status="bracketed", L_c=10, lower=8, upper=12),
+            summary_row("tfm", 0.3, 0.8, 10, status="bracketed", L_c=14, lower=12, upper=16)]
+    result = fig2_critical_size_re([frame(rows)], [tmp_path / "f.png"], phis=[0.3],
+                                   restitutions=[0.8])
+    assert "CFD-DEM at phi 0.3, e 0.8: L*_c falls from 15 at Re_T0 5 to 8" in result.caption
+    assert "the bounds do not overlap" in result.caption
+    assert "KT-TFM at phi" not in result.caption
