@@ -15,19 +15,19 @@ theory:
   eps_m: 0.01          # lubrication cut-off in R0(phi)
   t_end: 1000.0        # last t* of the figure
 
-# Sweeps of simulation runs (one method each), small enough for a laptop. The CFD-DEM at one of
-# the paper's conditions at the paper's decision time (phi 0.3, e 0.8, t* 200) with 5
-# replicates (the paper: 10), at Re_T0 5 and 10 for Fig. 2; the KT-TFM at the same conditions
-# (3 replicates; the paper: 1 run per size); the DNS only as a small demonstration (t* 10, far
-# below the paper's 200). config/paper.yaml is the paper's study; `hcsflow estimate CONFIG`
-# prints the cost of either.
+# Sweeps of simulation runs (one method each), small enough for a laptop (`make run` within 20
+# minutes on 2 cores). The CFD-DEM at one of the paper's conditions at the paper's decision time
+# (phi 0.3, e 0.8, t* 200) with 5 replicates (the paper: 10), at Re_T0 5 and 10 for Fig. 2, the
+# sizes bracketing L*_c; the KT-TFM at the same conditions (2 replicates; the paper: 1 run per
+# size); the DNS only as a small demonstration (t* 10, far below the paper's 200).
+# config/paper.yaml is the paper's study; `hcsflow estimate CONFIG` prints the cost of either.
 studies:
   - name: cfd_dem_re5
     method: cfd_dem
     phi: [0.3]
     restitution: [0.8]
     re_t0: [5]
-    box_length: [6, 8, 10, 12, 16]
+    box_length: [8, 10, 12, 16]
     replicates: 5
     t_end: 200
   - name: cfd_dem_re10
@@ -35,7 +35,7 @@ studies:
     phi: [0.3]
     restitution: [0.8]
     re_t0: [10]
-    box_length: [8, 10, 12, 16]
+    box_length: [10, 12, 16]
     replicates: 5
     t_end: 200
   - name: tfm_phi03_e08
@@ -44,7 +44,7 @@ studies:
     restitution: [0.8]
     re_t0: [5, 10]
     box_length: [8, 12, 16]
-    replicates: 3
+    replicates: 2
     t_end: 200
   - name: dns_small
     method: dns

@@ -41,6 +41,7 @@ COMBINATIONS: tuple[tuple[str, dict], ...] = (
     ("ratio at t_end instead of by t_end", {"time_rule": "at_t_end"}),
     ("any replicate", {"replicate_rule": "any"}),
     ("replicate mean", {"replicate_rule": "mean"}),
+    ("fraction rule (F >= 0.5, 90% bootstrap interval)", {"replicate_rule": "fraction"}),
 )
 
 
@@ -51,8 +52,15 @@ def study_rows(runs: list, t_end: float, method: str) -> list[str]:
             continue  # the TFM's dphi_max criterion is judged at t_end only
         _, _, summary = assess_tables(runs, t_end=t_end, **options)
         for _, s in summary.iterrows():
-            lc = "" if s["L_c"] != s["L_c"] else f"{s['L_c']:g}"
-            rows.append(f"| {label} | {s['stable_sizes'] or '-'} | {s['unstable_sizes'] or '-'} "
+            where = f" (Re_T0 {s['re_t0']:g}, phi {s['phi']:g}, e {s['restitution']:g})" if (
+                len(summary) > 1) else ""
+            lc = "" if s["L_c"] != s["L_c"] else f"{s['L_c']:.3g}"
+            if options.get("replicate_rule") == "fraction" and lc:
+                bounds = [("open" if b != b else f"{b:.3g}") for b in (s["L_c_lower"],
+                                                                       s["L_c_upper"])]
+                lc += f" [{bounds[0]}, {bounds[1]}]"
+            rows.append(f"| {label}{where} | {s['stable_sizes'] or '-'} | "
+                        f"{s['unstable_sizes'] or '-'} "
                         f"| {lc} | {s['status']} |")
     return rows
 
@@ -90,10 +98,11 @@ def judged_tables(runs_dir: Path, t_end: float | None) -> list[str]:
             continue
         method = str(runs[0].attrs["method"])
         end = t_end or min(float(r.attrs["t_end"]) for r in runs)
-        a = runs[0].attrs
+        values = {k: ", ".join(f"{v:g}" for v in sorted({float(r.attrs[k]) for r in runs}))
+                  for k in ("phi", "restitution", "re_t0")}
         lines += [
-            f"### {study_dir.name} ({method}, phi {a['phi']:g}, e {a['restitution']:g}, "
-            f"Re_T0 {a['re_t0']:g}, t_end {end:g}, {len(runs)} runs)",
+            f"### {study_dir.name} ({method}, phi {values['phi']}, e {values['restitution']}, "
+            f"Re_T0 {values['re_t0']}, t_end {end:g}, {len(runs)} runs)",
             "",
             "| criterion | stable sizes | unstable sizes | L*_c | status |",
             "|---|---|---|---|---|",

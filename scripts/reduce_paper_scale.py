@@ -7,6 +7,11 @@ about 1.8 core-hours); its run files are far too large to commit. This script wr
 
 - ``tables/<study>_critical_size.csv`` and ``<study>_stability.csv``: the workflow's own tables
   (paper rule: replicate mean of R1/R2 reaching 1 by t* 200, shell-sum spectra);
+- ``tables/<study>_critical_size_time.csv`` (``L*_c(t*)`` under the study's rule and the
+  fraction rule), ``<study>_onsets.csv`` (every replicate's onset times, censored where there is
+  none) and ``<study>_fraction_clustered.csv`` (Kaplan-Meier per size), computed here from the
+  run files with the study's criteria (:mod:`hcsflow.criteria.time_dependence`), and the figure
+  ``critical_size_time_<method>.png`` of every study;
 - ``fig1_cfd_dem.{png,svg,csv}``: the CFD-DEM rows of the paper's Fig. 1 (L*_c against phi at
   Re_T0 5, e 0.9 and 0.8);
 - ``phi01_e09_crossings.csv``: phi 0.1, e 0.9 per size: the replicate-mean crossing time of R1/R2
@@ -34,8 +39,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from hcsflow.criteria import assess_tables
+from hcsflow.config import prepare_config
+from hcsflow.criteria import assess_tables, write_tables
 from hcsflow.figures.critical_size import fig1_critical_size_phi
+from hcsflow.figures.critical_size_time import critical_size_time_figure
 from hcsflow.figures.diagnostics import diagnostics
 from hcsflow.output import open_runs
 from hcsflow.provenance import software_versions
@@ -71,6 +78,23 @@ def copy_tables(results: Path, studies: list[str], out: Path) -> list[Path]:
                 raise SystemExit(f"missing {src}: has the study finished?")
             copied.append(Path(shutil.copy2(src, tables / src.name)))
     return copied
+
+
+def time_tables(results: Path, config: dict, method: str, out: Path) -> list[Path]:
+    """L*_c(t*), the onsets and the fractions clustered of every study of the (prepared)
+    config, from its run files, with the study's own criteria; returns the L*_c(t*) tables."""
+    written = []
+    for study in config["studies"]:
+        criteria = dict(study["criteria"])
+        t_end = criteria.pop("t_end")
+        runs = open_runs(run_files(results, study["name"], method, int(study["replicates"])))
+        name = out / "tables" / study["name"]
+        write_tables(runs, None, None, time_csv=f"{name}_critical_size_time.csv",
+                     onsets_csv=f"{name}_onsets.csv",
+                     fractions_csv=f"{name}_fraction_clustered.csv", with_fraction=True,
+                     t_end=t_end, **{k: v for k, v in criteria.items() if v is not None})
+        written.append(Path(f"{name}_critical_size_time.csv"))
+    return written
 
 
 def phi01_tables(runs: list, out: Path) -> None:
@@ -128,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import yaml
 
-    config = yaml.safe_load(args.config.read_text())
+    config = prepare_config(yaml.safe_load(args.config.read_text()))
     by_name = {s["name"]: s for s in config["studies"]}
     studies = list(by_name)
     methods = sorted({s["method"] for s in config["studies"]})
@@ -141,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     fig = f"fig1_{method}"
     fig1_critical_size_phi(summaries, [args.out / f"{fig}.png", args.out / f"{fig}.svg"],
                            re_t0=5.0, restitutions=(0.9, 0.8), data=args.out / f"{fig}.csv")
+    timed = time_tables(args.results, config, method, args.out)
+    critical_size_time_figure(timed, [args.out / f"critical_size_time_{method}.png"],
+                              data=args.out / f"critical_size_time_{method}.csv")
     if STUDY_PHI01_E09 in studies:
         phi01_tables(open_runs(run_files(args.results, STUDY_PHI01_E09, method,
                                          int(by_name[STUDY_PHI01_E09]["replicates"]))),

@@ -90,6 +90,38 @@ def test_every_method_runs_and_is_reduced(workdir, study, method, n_runs):
     assert summary["replicate_rule"].iloc[0] == {"dns": "any"}.get(method, "mean")
 
 
+@pytest.mark.parametrize(("study", "rule"), [("dem_tiny", "mean"), ("dns_tiny", "any"),
+                                           ("tfm_tiny", "mean")])
+def test_time_tables_under_both_rules(workdir, study, rule):
+    """Every study gets L*_c(t*) under its rule and the fraction rule, the onset times with the
+    censored replicates and the fractions clustered: at t* <= 2 nothing has clustered, so F = 0
+    at every size and every size is stable at every t*."""
+    table = pd.read_csv(workdir / f"results/tables/{study}_critical_size_time.csv")
+    assert set(table["replicate_rule"]) == {rule, "fraction"}
+    assert set(table["status"]) == {"all_stable"}
+    onsets = pd.read_csv(workdir / f"results/tables/{study}_onsets.csv")
+    assert not onsets["observed"].any() and onsets["censored_at"].notna().all()
+    fractions = pd.read_csv(workdir / f"results/tables/{study}_fraction_clustered.csv")
+    assert (fractions["fraction"] == 0.0).all()
+
+
+def test_paper_scale_reduction_writes_the_time_tables(repo, python, workdir, tmp_path):
+    """scripts/reduce_paper_scale.py on the CFD-DEM study: the workflow's tables, L*_c(t*),
+    the onsets, the fractions and the L*_c(t*) figure, with the config and commit."""
+    cfg = tmp_path / "dem.yaml"
+    cfg.write_text(yaml.safe_dump({**TINY, "studies": TINY["studies"][:1]}))
+    out = tmp_path / "reduced"
+    proc = subprocess.run([python, str(repo / "scripts/reduce_paper_scale.py"),
+                           str(workdir / "results"), "--config", str(cfg), "--commit", "abc123",
+                           "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for name in ("critical_size", "stability", "critical_size_time", "onsets",
+                 "fraction_clustered"):
+        assert (out / "tables" / f"dem_tiny_{name}.csv").is_file(), name
+    assert (out / "critical_size_time_cfd_dem.png").stat().st_size > 5000
+    assert '"commit": "abc123"' in (out / "provenance_cfd_dem.json").read_text()
+
+
 def test_same_initial_state_feeds_every_method(workdir):
     """Both studies share seed 3: (phi 0.2, L* 7, replicate 0) is one file read by both methods."""
     import xarray as xr
@@ -112,13 +144,13 @@ def test_dry_run_after_run_has_nothing_to_do(repo, python, workdir):
 
 
 FIGURES = ["fig1_critical_size_phi", "fig2_critical_size_re", "fig3_onset_times",
-           "snapshot_dns", "snapshot_cfd_dem", "snapshot_tfm"]
+           "critical_size_time", "snapshot_dns", "snapshot_cfd_dem", "snapshot_tfm"]
 
 
 def test_figures_are_drawn(workdir):
     for name in FIGURES:
         assert (workdir / "results/figures" / f"{name}.png").stat().st_size > 5000, name
-    for name in FIGURES[:3]:
+    for name in FIGURES[:4]:
         assert (workdir / "results/figures" / f"{name}.svg").exists()
     diagnostics = sorted((workdir / "results/figures/diagnostics").rglob("*.png"))
     assert [p.parent.name for p in diagnostics] == ["dem_tiny", "dns_tiny", "tfm_tiny"]

@@ -2,7 +2,10 @@
 
 Modules: :mod:`.options` (spectrum variant, rules, thresholds), :mod:`.series` (onset times and
 ratios of one series), :mod:`.rules` (the criterion objects the backends hold),
-:mod:`.critical_size` (``L*_c`` and its error bar), :mod:`.assess` (verdicts and tables).
+:mod:`.critical_size` (``L*_c`` and its error bar), :mod:`.survival` (onset-time
+distributions: the Kaplan-Meier fraction clustered, the fraction rule and its bootstrap
+interval), :mod:`.growth` (growth rates of ``R1`` and ``P1``), :mod:`.assess` (verdicts),
+:mod:`.time_dependence` (``L*_c(t*)``, the onset tables) and :mod:`.tables` (the files).
 
 Input: the run files (:mod:`hcsflow.output`) of one condition ``(method, phi, restitution, re_t0,
 rho_star)``, every box size ``L* = box_length`` and its replicates. Output: per size, stable or
@@ -43,7 +46,13 @@ Options (:class:`CriteriaOptions`; ``hcsflow criteria`` and the config's ``crite
     paper's error-bar paragraph). The TFM's ``dphi_max`` criterion is evaluated at ``t_end`` only.
 ``replicate_rule``
     ``any``: a size is unstable if any replicate alone is (DNS default); ``mean``: the rule is
-    applied to the replicate-mean spectra (or ``dphi_max``) (CFD-DEM and TFM default).
+    applied to the replicate-mean spectra (or ``dphi_max``) (CFD-DEM and TFM default);
+    ``fraction``: the Kaplan-Meier fraction of replicates whose onset (``t_c``; TFM ``t_dphi``)
+    is at or before ``t_end`` reaches ``fraction_threshold`` (0.5); ``L*_c`` is where it
+    crosses, linear in ``L*``, with a percentile bootstrap interval over replicates at
+    ``confidence`` (0.9; ``bootstrap_samples`` 1000, ``bootstrap_seed`` 0).
+``growth_window``
+    Width in ``t*`` (50) of the growth-rate fits of ``R1`` and ``P1`` (:mod:`.growth`).
 ``ratio_threshold``, ``dphi_threshold``, ``slope_window``
     1, 0.01 and 10 (t*).
 ``count_initial``

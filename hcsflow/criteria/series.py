@@ -110,18 +110,23 @@ def tail_slope(t_star: np.ndarray, y: np.ndarray, t_end: float, window: float) -
 
 
 def dphi_criterion_over_time(t_star: np.ndarray, dphi: np.ndarray, at: np.ndarray,
-                             threshold: float, window: float) -> np.ndarray:
+                             threshold: float, window: float, *,
+                             full_window: bool = False) -> np.ndarray:
     """The KT-TFM criterion judged at every time of ``at``: ``dphi_max(t) > threshold`` and the
     least-squares slope of the output points in ``[t - window, t]`` (:func:`tail_slope`) > 0.
 
     Exactly what the criterion reads with ``t_end = t`` (:class:`hcsflow.criteria.rules.
     DphiCriterion`); where the window holds fewer than 2 points (the first output) it reads
-    False, so the initial state is never an onset. Returns a bool array like ``at``.
+    False, so the initial state is never an onset. ``full_window``: also False where the window
+    reaches before the first output (``t - window < t*_0``). Returns a bool array like ``at``.
     """
     t = np.asarray(t_star, dtype=float)
     d = np.asarray(dphi, dtype=float)
     out = np.zeros(np.shape(at), dtype=bool)
+    eps = T_END_RTOL * max(abs(float(t[-1])), 1.0)
     for i, when in enumerate(np.asarray(at, dtype=float)):
+        if full_window and when - window < t[0] - eps:
+            continue
         if not value_at(t, d, when) > threshold:
             continue
         try:
@@ -132,12 +137,16 @@ def dphi_criterion_over_time(t_star: np.ndarray, dphi: np.ndarray, at: np.ndarra
 
 
 def dphi_onset(t_star: np.ndarray, dphi: np.ndarray, threshold: float, window: float) -> Onset:
-    """The KT-TFM onset: the first output time at which :func:`dphi_criterion_over_time` reads
-    unstable, i.e. ``dphi_max`` above ``threshold`` and rising over ``window`` (flag
-    ``crossed``; NaN with ``never`` if it never does). The time is that output's, not
-    interpolated: the slope is known only at output points."""
+    """The KT-TFM onset: the first output time, a whole ``window`` after the first output, at
+    which :func:`dphi_criterion_over_time` reads unstable, i.e. ``dphi_max`` above
+    ``threshold`` and rising over ``window`` (flag ``crossed``; NaN with ``never`` if it never
+    does). The time is that output's, not interpolated: the slope is known only at output
+    points. The whole window keeps out the first outputs, where the field filtered from the
+    particles rises for a moment before it decays (measured: at L* 12 and 16, phi 0.3,
+    ``dphi_max`` 0.12-0.13 at t* 0, a little higher at t* 0.5, a minimum near t* 13)."""
     t = np.asarray(t_star, dtype=float)
-    hits = np.nonzero(dphi_criterion_over_time(t, dphi, t, threshold, window))[0]
+    hits = np.nonzero(dphi_criterion_over_time(t, dphi, t, threshold, window,
+                                               full_window=True))[0]
     if hits.size == 0:
         return Onset(math.nan, "never")
     return Onset(float(t[hits[0]]), "crossed")

@@ -303,7 +303,7 @@ def _critical_size_figure(
             caption += " " + " ".join(n + "." for n in notes)
             fig.text(0.01, 0.005, "\n".join(textwrap.wrap("; ".join(notes), width + 20)),
                      fontsize=7, color="#a00", va="bottom")
-            fig.subplots_adjust(bottom=min(0.3, 0.13 + 0.03 * len(notes)))
+            fig.subplots_adjust(bottom=min(0.4, 0.2 + 0.04 * len(notes)))
     columns = ["panel", "method", "phi", "restitution", "re_t0", "rho_star", "x", "x_plot",
                "status", "error_convention", "L_c", "L_c_lower", "L_c_upper", "error", "y",
                "bar_lower", "bar_upper", "arrow", "drawn", "note",

@@ -145,3 +145,17 @@ def test_table_is_a_step_function_of_few_rows() -> None:
     table = critical_size_time(_particle_runs("cfd_dem"), t_end=200.0, replicate_rule="any")
     assert len(table) < 10 < T_GRID.size
     assert isinstance(table, pd.DataFrame)
+
+
+def test_tfm_onset_is_the_growth_after_the_minimum_not_the_first_transient() -> None:
+    """As measured at phi 0.3, L* 12 and 16: dphi_max rises for a moment after the filtered
+    start (0.12 -> 0.13 by t* 0.5), decays to a minimum above 1% near t* 13, then grows. The
+    onset needs the whole slope window, so it is in the growth (after t* 13), not at t* 0.5."""
+    t = np.arange(0.0, 200.5, 0.5)
+    dphi = 0.04 + 0.09 * np.exp(-t / 5.0) * (1.0 + 0.8 * t * np.exp(-t)) + 2e-4 * np.clip(
+        t - 13.0, 0.0, None) ** 1.5
+    assert dphi[1] > dphi[0]  # the transient rise
+    run = make_run("tfm", 12.0, 0, t=t, dphi=dphi)
+    onsets, _ = onset_tables([run], t_end=200.0)
+    found = onsets[onsets["event"] == "t_dphi"].iloc[0]
+    assert found["observed"] and 13.0 < found["onset"] < 30.0
