@@ -187,3 +187,23 @@ def test_repeated_sweep_values_are_refused():
     with pytest.raises(ConfigError, match=r"box_length.*same number"):
         prepare_config({"studies": [{"name": "s", "method": "cfd_dem", "box_length": [8, 8.0],
                                      "phi": [0.2], "restitution": [0.9], "re_t0": [5]}]})
+
+
+def test_fraction_rule_is_a_config_option_everywhere_the_criteria_are():
+    """replicate_rule: fraction in the criteria section, per method and per study; with a time
+    rule that does not fit it, the config names the key before any job."""
+    base = {"studies": [{"name": "a", "method": "cfd_dem", "phi": 0.2, "restitution": 0.9,
+                         "re_t0": 5, "box_length": [6], "t_end": 5,
+                         "criteria": {"replicate_rule": "fraction", "confidence": 0.8}}],
+            "criteria": {"dns": {"replicate_rule": "fraction"}, "bootstrap_samples": 200}}
+    cfg = prepare_config(base)
+    crit = cfg["studies"][0]["criteria"]
+    assert crit["replicate_rule"] == "fraction" and crit["confidence"] == 0.8
+    assert crit["bootstrap_samples"] == 200 and crit["fraction_threshold"] == 0.5
+    bad = {**base, "studies": [{**base["studies"][0],
+                                "criteria": {"replicate_rule": "fraction",
+                                             "time_rule": "at_t_end"}}]}
+    with pytest.raises(ConfigError, match=r"studies\[0\].criteria.*time_rule = 'at_t_end'"):
+        prepare_config(bad)
+    with pytest.raises(ConfigError, match="confidence"):
+        prepare_config({**base, "criteria": {"confidence": 1.5}})
