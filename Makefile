@@ -1,4 +1,5 @@
-# Set-up, main job and tests. `make run` and `make test` both install what is missing first.
+# Set-up, main job and tests. `make run` and `make test` both install what is missing first:
+# the Debian packages of envs/debian-packages.txt and a virtualenv from envs/requirements.lock.
 SHELL := /bin/bash
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
@@ -14,10 +15,10 @@ system-packages:
 
 venv: $(STAMP)
 
-$(STAMP): requirements.lock pyproject.toml
+$(STAMP): envs/requirements.lock pyproject.toml
 	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	@echo "installing the pinned Python packages into $(VENV) (log: $(VENV)/pip-install.log)"
-	@$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements.lock \
+	@$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r envs/requirements.lock \
 		-e . --no-deps > $(VENV)/pip-install.log 2>&1 || { tail -30 $(VENV)/pip-install.log; exit 1; }
 	@touch $(STAMP)
 

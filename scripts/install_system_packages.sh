@@ -1,21 +1,19 @@
 #!/usr/bin/env bash
-# Install the Debian packages hcsflow needs, only when missing (idempotent and quiet):
-# LIGGGHTS (CFD-DEM), OpenFOAM v1912 (KT-TFM), Python's venv module, Mesa's EGL, with which
-# the VTK wheel renders the 3D pictures off-screen without a display (hcsflow.figures.snapshot),
-# Chromium, in which the tests open the report (tests/test_report.py), and SLURM with munge, of
-# which tests/test_slurm.py starts a one-node cluster for the profile profiles/slurm.
+# Install the Debian packages hcsflow needs (envs/debian-packages.txt: the one list, with what
+# each is for), only those that are missing, quietly; and Python 3 with its venv module when no
+# python3.11 or python3 can make a virtualenv. Idempotent.
 set -euo pipefail
+cd "$(dirname "$0")/.."
 
 missing=()
-command -v liggghts >/dev/null 2>&1 || missing+=(liggghts)
-dpkg -s libliggghts3 >/dev/null 2>&1 || missing+=(libliggghts3)
-command -v reactingTwoPhaseEulerFoam >/dev/null 2>&1 || missing+=(openfoam)
-command -v mpirun >/dev/null 2>&1 || missing+=(openmpi-bin)
-command -v make >/dev/null 2>&1 || missing+=(make)
-command -v chromium >/dev/null 2>&1 || missing+=(chromium)
-for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri slurm-wlm munge; do
-    dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
-done
+while read -r package check _; do
+    case "$package" in ""|\#*) continue ;; esac
+    if [ "$check" = "dpkg" ]; then
+        dpkg -s "$package" >/dev/null 2>&1 || missing+=("$package")
+    else
+        command -v "$check" >/dev/null 2>&1 || missing+=("$package")
+    fi
+done < envs/debian-packages.txt
 py=$(command -v python3.11 || command -v python3 || true)
 if [ -z "$py" ]; then
     missing+=(python3 python3-venv)

@@ -1,5 +1,5 @@
 # Snakemake profile for a SLURM cluster (snakemake-executor-plugin-slurm, pinned in
-# requirements.lock). Run from the repository on a login node:
+# envs/requirements.lock). Run from the repository on a login node:
 #
 #     .venv/bin/snakemake --profile profiles/slurm --configfile config/paper.yaml
 #
