@@ -17,3 +17,13 @@ def test_ruff_clean(repo):
     proc = subprocess.run([ruff, "check", "hcsflow", "tests", "scripts"], cwd=repo,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+#: The longest a module of the package may be (CONTRIBUTING.md: split a module by concept).
+MAX_MODULE_LINES = 700
+
+
+def test_no_module_over_the_limit(repo):
+    long = {str(p.relative_to(repo)): n for p in sorted((repo / "hcsflow").rglob("*.py"))
+            if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert long == {}

@@ -17,7 +17,7 @@ Parts (lattice units throughout):
 
 It also counts the host-device copies that one coupled step makes on CUDA
 (:func:`count_transfers`, drift removal included): zero, since particles, the owner map and the
-solid mask live on the device (:class:`.kernels_cuda.DeviceParticles`).
+solid mask live on the device (:class:`.particles_cuda.DeviceParticles`).
 
 Without a GPU (``--simulator``, with ``NUMBA_ENABLE_CUDASIM=1`` set before numba is imported,
 as the shell script does) part 1 runs in numba's CUDA simulator, which executes the device
@@ -209,7 +209,7 @@ def compile_ptx_all(cc: tuple[int, int] = (9, 0)) -> dict[str, Any]:
 
     from numba import cuda
 
-    from hcsflow.backends.dns import kernels_cuda
+    from hcsflow.backends.dns import kernels_cuda, particles_cuda
 
     errors: dict[str, str] = {}
     n = 0
@@ -218,7 +218,7 @@ def compile_ptx_all(cc: tuple[int, int] = (9, 0)) -> dict[str, Any]:
     fake = SimpleNamespace(compute_capability=tuple(cc))
     with mock.patch("numba.cuda.dispatcher.get_current_device", lambda: fake):
         for name, sigs in kernel_signatures().items():
-            kernel = getattr(kernels_cuda, name)
+            kernel = getattr(kernels_cuda, name, None) or getattr(particles_cuda, name)
             for sig in sigs:
                 try:
                     cuda.compile_ptx(kernel.py_func, sig, cc=cc)

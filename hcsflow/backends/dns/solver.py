@@ -248,7 +248,7 @@ class _Mirrored:
     """An attribute of :class:`Simulation` that lives on the device on the CUDA path.
 
     On the CPU it is a plain attribute (the array itself, changed in place by the kernels). On
-    CUDA (:class:`.kernels_cuda.DeviceParticles`) reading it copies the device array to the
+    CUDA (:class:`.particles_cuda.DeviceParticles`) reading it copies the device array to the
     host and setting it uploads the value: a read is a copy, so change it by assignment
     (``sim.velocities = v``; ``sim.velocities -= dv`` works too), not in place.
     """
@@ -288,7 +288,7 @@ class Simulation:
     ``drift_every`` the number of steps between drift removals (0: never).
 
     On ``device="cuda"`` populations, spheres, the owner map and the solid mask stay on the GPU
-    and a step makes no copy between host and device (:class:`.kernels_cuda.DeviceParticles`);
+    and a step makes no copy between host and device (:class:`.particles_cuda.DeviceParticles`);
     the attributes below that hold them copy on reading (:class:`_Mirrored`).
     """
 
@@ -385,7 +385,7 @@ class Simulation:
         self.drift_log: list[tuple[int, float, float]] = []
         """(step, |particle momentum removed|, |fluid momentum removed|) of each removal."""
         if self.ops.name == "cuda":
-            from hcsflow.backends.dns.kernels_cuda import DeviceParticles
+            from hcsflow.backends.dns.particles_cuda import DeviceParticles
 
             self._dev = DeviceParticles(self)
 

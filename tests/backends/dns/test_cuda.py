@@ -12,7 +12,7 @@ CUDA_SCRIPT = textwrap.dedent("""
     import json
     import numpy as np
     from numba import cuda
-    from hcsflow.backends.dns import kernels_cpu, kernels_cuda
+    from hcsflow.backends.dns import kernels_cpu, kernels_cuda, particles_cuda
     from hcsflow.backends.dns.lattice import WEIGHTS, relaxation_rates
     from hcsflow.backends.dns.solver import CpuOps, Simulation
     rng = np.random.default_rng(2)
@@ -64,7 +64,7 @@ CUDA_SCRIPT = textwrap.dedent("""
     events = advance_collisions(p_cpu, v_cpu, 1.0, 2.0, 0.8, box)
     d_pos, d_vel = cuda.to_device(pos), cuda.to_device(vel)
     counters = cuda.to_device(np.zeros(2, np.int64))
-    kernels_cuda.collisions[1, kernels_cuda.COLLISION_THREADS](
+    particles_cuda.collisions[1, particles_cuda.COLLISION_THREADS](
         d_pos, d_vel, 1.0, 4.0, 0.8, 10.0, 9.0, 8.0, 200, counters)
     out["collision_events_equal"] = float(int(counters.copy_to_host()[0]) != events)
     out["changed_collision_events"] = float(events)
