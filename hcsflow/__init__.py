@@ -15,7 +15,8 @@ Numba's on-disk cache: unless ``NUMBA_CACHE_DIR`` is set, compiled kernels go to
 ``$XDG_CACHE_HOME/hcsflow/numba/<stamp>`` (``~/.cache`` by default), ``<stamp>`` a hash of the
 path, size and modification time of every module of the package. Numba checks a cached function
 against its own file only: a kernel of one module that calls a kernel of another (the GTSH
-solver's closures call :mod:`hcsflow.gtsh`) kept the callee's old code after the callee's file
+solver's closures call :mod:`hcsflow.kinetic.gtsh`) kept the callee's old code after the callee's
+file
 changed, and once loaded that old code was also what a fresh compilation of the callee's own
 callers linked to (seen: a wrong GTSH conductivity in the test suite). A new stamp for any
 change of any module avoids both.

@@ -1,4 +1,4 @@
-"""Argument checks of the physics modules (:mod:`hcsflow.theory`, :mod:`hcsflow.dem`,
+"""Argument checks of the physics modules (:mod:`hcsflow.kinetic.hcst`, :mod:`hcsflow.dem`,
 :mod:`hcsflow.units`): each raises ValueError naming the argument and its range; and
 :func:`netcdf_file_problem`, the first look of the readers of run, initial and final-state files
 at a file (empty, not netCDF, truncated), and :func:`load_netcdf`, the reading they share."""
@@ -90,7 +90,9 @@ def load_netcdf(path: str | os.PathLike[str], what: str):  # -> xr.Dataset
     FileNotFoundError ``"<what> file '<path>' does not exist"``; :class:`UnreadableNetcdf`
     ``"<what> file '<path>' is not a readable netCDF file: <reason>"`` when
     :func:`netcdf_file_problem` finds something or the library fails (OSError, ValueError,
-    AttributeError "Can't open HDF5 attribute", ... for a damaged file).
+    AttributeError "Can't open HDF5 attribute", ... for a damaged file; "it is damaged" where
+    HDF5 fails to read the data, as a changed byte does against the fletcher32 checksum of
+    :func:`hcsflow._atomic.write_netcdf`).
     """
     import xarray as xr
 
@@ -109,4 +111,8 @@ def load_netcdf(path: str | os.PathLike[str], what: str):  # -> xr.Dataset
         with xr.open_dataset(file, engine="netcdf4") as opened:
             return opened.load()
     except Exception as err:  # the netCDF library's error for a damaged file
+        if "HDF error" in str(err):
+            raise unreadable(f"it is damaged: reading its data failed in HDF5 ({err}), as a "
+                             "changed byte does against the fletcher32 checksum every file "
+                             "of the project carries") from None
         raise unreadable(err) from None

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hcsflow.config import CASE_ARGUMENTS, ConfigError, check_value
+from hcsflow.schema import CASE_ARGUMENTS, ConfigError, check_value
 
 
 @dataclass(frozen=True)

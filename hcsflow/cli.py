@@ -128,27 +128,27 @@ def _cmd_theory(args: argparse.Namespace) -> int:
 
 def _theory_values(args: argparse.Namespace) -> dict[str, Any]:
     """What ``hcsflow theory`` prints: the closures, HCSt coefficients and DEM parameters."""
-    from hcsflow import theory
     from hcsflow.dem import dem_parameters
+    from hcsflow.kinetic import hcst
 
-    c = theory.hcst_coefficients(args.phi, args.restitution, args.re_t0, args.rho_star,
+    c = hcst.hcst_coefficients(args.phi, args.restitution, args.re_t0, args.rho_star,
                                  args.k_form, args.eps_m)
     dem = dem_parameters(args.phi, args.restitution)
     return {
         "phi": args.phi, "restitution": args.restitution, "re_t0": args.re_t0,
         "rho_star": args.rho_star, "k_form": args.k_form,
-        "chi": theory.chi(args.phi), "F_star": theory.beetstra_drag(args.phi, 0.0),
-        "R0": theory.r0(args.phi, args.eps_m), "K": theory.k_coefficient(args.phi, args.k_form),
-        "a2": theory.a2(args.restitution), "A": c.A, "B": c.B,
-        "re_t_inf": theory.frozen_reynolds(args.phi, args.rho_star),
-        "t_inf": theory.frozen_time(args.phi, args.restitution, args.re_t0, args.rho_star,
+        "chi": hcst.chi(args.phi), "F_star": hcst.beetstra_drag(args.phi, 0.0),
+        "R0": hcst.r0(args.phi, args.eps_m), "K": hcst.k_coefficient(args.phi, args.k_form),
+        "a2": hcst.a2(args.restitution), "A": c.A, "B": c.B,
+        "re_t_inf": hcst.frozen_reynolds(args.phi, args.rho_star),
+        "t_inf": hcst.frozen_time(args.phi, args.restitution, args.re_t0, args.rho_star,
                                     args.k_form, args.eps_m),
         "dem": dem.as_dict(),
     }
 
 
 def _cmd_table1(args: argparse.Namespace) -> int:
-    from hcsflow._atomic import atomic_path
+    from hcsflow._atomic import atomic_path, write_netcdf
     from hcsflow.tables import table1_dataset, table1_frame, table1_summary
 
     _check_theory_args(args)
@@ -159,15 +159,14 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         df.to_csv(tmp, index=False, float_format="%.6g")
     if args.netcdf:
         ds.attrs["summary"] = table1_summary(df)
-        with atomic_path(args.netcdf) as tmp:
-            ds.to_netcdf(tmp, engine="netcdf4")
+        write_netcdf(ds, args.netcdf)
     print(table1_summary(df))
     print(f"wrote {args.out}" + (f" and {args.netcdf}" if args.netcdf else ""))
     return 0
 
 
 def _cmd_figure_hcst(args: argparse.Namespace) -> int:
-    from hcsflow._atomic import atomic_path
+    from hcsflow._atomic import write_netcdf
     from hcsflow.figures import hcst_dataset, plot_hcst
 
     _check_theory_args(args)
@@ -176,8 +175,7 @@ def _cmd_figure_hcst(args: argparse.Namespace) -> int:
                       k_form=args.k_form, eps_m=args.eps_m)
     plot_hcst(ds, args.out)
     if args.netcdf:
-        with atomic_path(args.netcdf) as tmp:
-            ds.to_netcdf(tmp, engine="netcdf4")
+        write_netcdf(ds, args.netcdf)
     print("wrote " + ", ".join(map(str, [*args.out, *([args.netcdf] if args.netcdf else [])])))
     return 0
 

@@ -14,7 +14,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from hcsflow._checks import check_phi, check_positive, check_restitution
-from hcsflow.theory import DEFAULT_EPS_M, KForm, beetstra_drag, chi, r_diss
+from hcsflow.kinetic.hcst import DEFAULT_EPS_M, KForm, beetstra_drag, chi, r_diss
 
 
 @dataclass(frozen=True)

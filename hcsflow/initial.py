@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import write_netcdf
 from hcsflow._checks import load_netcdf
 from hcsflow.placement import (
     PLACEMENT,
@@ -183,9 +183,7 @@ def write_initial_state(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     _check_initial_state(ds, "dataset to write")
     target = Path(path)
     encoding = {name: {"_FillValue": None} for name in REQUIRED_VARIABLES}
-    with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=encoding)
-    return target
+    return write_netcdf(ds, target, encoding)
 
 
 def read_initial_state(path: str | os.PathLike[str]) -> xr.Dataset:

@@ -52,11 +52,12 @@ import numpy as np
 import xarray as xr
 
 from hcsflow import spectra as _spectra
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import write_netcdf
 from hcsflow._checks import UnreadableNetcdf, load_netcdf
 from hcsflow.backends import BACKENDS
 from hcsflow.provenance import netcdf_attrs, software_versions
 from hcsflow.snapshot import FINAL_STATE_SUFFIX
+from hcsflow.units import T_END_RTOL, T_STAR_UNITS
 
 #: The spectra definitions of the run files this version writes (:mod:`hcsflow.spectra`).
 SPECTRA_CONVENTION = _spectra.CONVENTION
@@ -85,11 +86,6 @@ REQUIRED_ATTRS: tuple[str, ...] = (
     "t_end",
 )
 
-T_STAR_UNITS = "d/sqrt(T0)"
-
-#: Relative tolerance by which the last output time may fall short of ``t_end`` (float round-off
-#: of accumulated time steps; anything larger means the run did not reach its end).
-T_END_RTOL = 1e-9
 
 _DEFAULT_UNITS: dict[str, str] = {
     "T_ratio": "1",
@@ -536,9 +532,7 @@ def write_run(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     problems = validate_run(ds)
     if problems:
         raise RunFileError(target, problems)
-    with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
-    return target
+    return write_netcdf(ds, target)
 
 
 def read_run(path: str | os.PathLike[str]) -> xr.Dataset:

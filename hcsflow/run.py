@@ -26,7 +26,7 @@ from typing import Any
 from hcsflow.backends import BACKENDS, cli_name
 from hcsflow.backends.base import SolverFailed
 from hcsflow.case import RunCase
-from hcsflow.config import (
+from hcsflow.schema import (
     CASE_ARGUMENTS,
     ConfigError,
     check_case_arguments,

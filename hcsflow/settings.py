@@ -14,7 +14,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-from hcsflow.config import ConfigError, check_setting, section_schema
+from hcsflow.schema import ConfigError, check_setting, section_schema
 
 _PY_TYPES: dict[str, type] = {"number": float, "integer": int, "boolean": bool, "string": str}
 

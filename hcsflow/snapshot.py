@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import write_netcdf
 from hcsflow._checks import load_netcdf
 from hcsflow.provenance import netcdf_attrs, software_versions
 
@@ -84,10 +84,7 @@ def write_state(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
     """Write a state atomically; returns the path."""
     if ds.attrs.get("kind") not in KINDS:
         raise ValueError(f"state kind {ds.attrs.get('kind')!r} is not one of {list(KINDS)}")
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4")
-    return target
+    return write_netcdf(ds, path)
 
 
 def read_state(path: str | os.PathLike[str]) -> xr.Dataset:

@@ -10,7 +10,8 @@ import pandas as pd
 import xarray as xr
 from scipy.optimize import brentq
 
-from hcsflow import paper, theory
+from hcsflow import paper
+from hcsflow.kinetic import hcst
 from hcsflow.provenance import software_versions
 
 AGREEMENT_TOLERANCE = 0.005
@@ -18,15 +19,15 @@ AGREEMENT_TOLERANCE = 0.005
 
 
 def _implied_re_t0(phi: float, restitution: float, t_printed: float, rho_star: float,
-                   k_form: theory.KForm, eps_m: float) -> float:
+                   k_form: hcst.KForm, eps_m: float) -> float:
     """The Re_T0 at which the model's t*_inf equals the printed value (a diagnostic, not a fit).
 
     NaN when no Re_T0 in (Re_Tinf, 1e4] gives it.
     """
-    re_inf = theory.frozen_reynolds(phi, rho_star)
+    re_inf = hcst.frozen_reynolds(phi, rho_star)
 
     def gap(re: float) -> float:
-        return theory.frozen_time(phi, restitution, re, rho_star, k_form, eps_m) - t_printed
+        return hcst.frozen_time(phi, restitution, re, rho_star, k_form, eps_m) - t_printed
 
     lo, hi = re_inf * (1.0 + 1e-9), 1.0e4
     if gap(lo) * gap(hi) > 0.0:
@@ -39,8 +40,8 @@ def table1_dataset(
     restitution: Sequence[float] = (0.9, 0.8),
     re_t0: Sequence[float] = (5.0, 10.0, 30.0),
     rho_star: float = 1000.0,
-    k_form: theory.KForm = "mfix_exa",
-    eps_m: float = theory.DEFAULT_EPS_M,
+    k_form: hcst.KForm = "mfix_exa",
+    eps_m: float = hcst.DEFAULT_EPS_M,
 ) -> xr.Dataset:
     """Frozen times ``t*_inf`` of the HCSt on the grid (phi, restitution, re_t0), with the paper's.
 
@@ -57,8 +58,8 @@ def table1_dataset(
     for (i, p), (j, e), (k, r) in itertools.product(
         enumerate(phi), enumerate(restitution), enumerate(re_t0)
     ):
-        t_inf[i, j, k] = theory.frozen_time(p, e, r, rho_star, k_form, eps_m)
-        re_inf[i, j, k] = theory.frozen_reynolds(p, rho_star)
+        t_inf[i, j, k] = hcst.frozen_time(p, e, r, rho_star, k_form, eps_m)
+        re_inf[i, j, k] = hcst.frozen_reynolds(p, rho_star)
         printed = paper.table1_value(p, e, r)
         if printed is not None:
             t_paper[i, j, k] = printed

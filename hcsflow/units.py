@@ -16,6 +16,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from hcsflow._checks import check_positive, scalar_or_array
 
+#: Units of the nondimensional time ``t* = t sqrt(T0)/d`` in every file.
+T_STAR_UNITS = "d/sqrt(T0)"
+#: Relative tolerance by which the last output time may fall short of ``t_end`` (float round-off
+#: of accumulated time steps; anything larger means the run did not reach its end).
+T_END_RTOL = 1e-9
+
 
 @dataclass(frozen=True)
 class SolverUnits:

@@ -3,7 +3,7 @@
 The acceptance case of docs/cfd_dem.md: phi 0.2, e 0.9, Re_T0 5, L* 8 (196 spheres), to t* 20,
 the shared initial states of study seed 11, replicates 0..n-1. For each setting (the paper's
 mean drag alone or the thermal drag ``wylie``; the pressure-gradient force on or off) it prints
-the replicate-mean T/T0 over the GTSH closed form (``hcsflow.theory.temperature_ratio``) and
+the replicate-mean T/T0 over the GTSH closed form (``hcsflow.kinetic.hcst.temperature_ratio``) and
 over the HCSt with the method's own mean-drag closure (thermal drag ``(1-phi) F(phi, 0)``, no
 ``K``) at t* = 2, 5, 10, 20, with the standard error of the mean at t* = 20, as Markdown.
 
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hcsflow import theory
 from hcsflow.backends import BACKENDS
 from hcsflow.case import RunCase
 from hcsflow.initial import initial_state_dataset, write_initial_state
+from hcsflow.kinetic import hcst
 from hcsflow.output import read_run
 
 PHI, E, RE, BOX, T_END, SEED = 0.2, 0.9, 5.0, 8.0, 20.0, 11
@@ -33,8 +33,8 @@ TIMES = (2.0, 5.0, 10.0, 20.0)
 
 def mean_drag_hcst(t: np.ndarray) -> np.ndarray:
     """HCSt with the CFD-DEM's own closure: thermal drag = mean drag (1-phi) F(phi, 0), no K."""
-    a = theory.haff_coefficient(PHI, E)
-    b = 36.0 * (1.0 - PHI) * theory.beetstra_drag(PHI, 0.0) / (1000.0 * RE)
+    a = hcst.haff_coefficient(PHI, E)
+    b = 36.0 * (1.0 - PHI) * hcst.beetstra_drag(PHI, 0.0) / (1000.0 * RE)
     return (1.0 + (1.0 + a / b) * np.expm1(0.5 * b * t)) ** -2
 
 
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = [("none", True, args.replicates), ("none", False, args.replicates),
                 ("wylie", True, args.wylie_replicates), ("wylie", False, args.replicates)]
     t = np.array(TIMES)
-    gtsh = theory.temperature_ratio(t, PHI, E, RE)
+    gtsh = hcst.temperature_ratio(t, PHI, E, RE)
     own = mean_drag_hcst(t)
     lines = ["| thermal drag | pressure force | replicates | over GTSH at t* 2, 5, 10, 20 | "
              "over the mean-drag HCSt at t* 2, 5, 10, 20 | s.e. at t* 20 |", "|---" * 6 + "|"]

@@ -30,10 +30,10 @@ import numpy as np
 import xarray as xr
 from scipy.spatial import cKDTree
 
-from hcsflow import theory
 from hcsflow.backends.cfd_dem.solver import CFDDEMCase, CFDDEMSettings, RunSpec
 from hcsflow.backends.cfd_dem.supervisor import supervise
 from hcsflow.initial import initial_state_dataset, write_initial_state
+from hcsflow.kinetic import hcst
 from hcsflow.output import read_run
 
 PHI, E = 0.2, 0.9
@@ -67,7 +67,7 @@ def _run(tmp: Path, name: str, initial: Path, restitution: float, t_end: float,
 def _excess(path: Path) -> np.ndarray:
     ds = read_run(path)
     t = ds.t_star.values
-    ratio = ds.T_ratio.values / theory.haff_temperature_ratio(t, PHI, E)
+    ratio = ds.T_ratio.values / hcst.haff_temperature_ratio(t, PHI, E)
     return np.interp(TIMES, t, ratio) - 1.0
 
 
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         eq40, g_eq = equilibrated_states(rsa, 40.0)
         small_box = 10.0
         rsa_small, _ = rsa_states(small_box)
-        chi = theory.chi(PHI)
+        chi = hcst.chi(PHI)
         lines += ["| initial structure | g(1) measured | Carnahan-Starling chi |", "|---|---|---|",
                   f"| random sequential addition | {np.mean(g_rsa):.3f} +- "
                   f"{np.std(g_rsa) / np.sqrt(reps):.3f} | {chi:.3f} |",

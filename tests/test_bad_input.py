@@ -17,7 +17,6 @@ from __future__ import annotations
 import copy
 import io
 import math
-import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import redirect_stderr, redirect_stdout
@@ -163,23 +162,40 @@ def test_a_mutated_config_is_accepted_or_refused_naming_the_key(mutation) -> Non
 @FUZZ
 @given(st.binary(max_size=200) | st.text(max_size=200).map(str.encode))
 def test_a_config_file_of_garbage_is_refused_naming_the_file(tmp_path: Path, data: bytes) -> None:
+    """Garbage is refused naming the file or the key; what is accepted is exactly the config
+    its text says (YAML that happens to be a valid config: nothing invented, nothing lost)."""
     path = tmp_path / "config.yaml"
     path.write_bytes(data)
     try:
-        load_config(path)
+        cfg = load_config(path)
     except ConfigError as err:
         assert str(path) in str(err) or "config key" in str(err), str(err)
+    else:
+        import yaml
+
+        assert cfg == prepare_config(yaml.safe_load(data) or {})
 
 
 def test_a_truncated_config_file_is_refused_naming_the_file(tmp_path: Path) -> None:
+    """config.yaml cut at every eighth: a cut that leaves broken YAML or an incomplete study is
+    refused naming the file or the key (several are); a cut that leaves valid YAML of whole
+    keys is accepted as exactly what that text says."""
+    import yaml
+
     text = (REPO / "config.yaml").read_text()
     path = tmp_path / "config.yaml"
-    for cut in (len(text) // 3, len(text) // 2, 2 * len(text) // 3):
+    refused = 0
+    for cut in [len(text) * k // 8 for k in range(1, 8)]:
         path.write_text(text[:cut])
         try:
-            load_config(path)
+            cfg = load_config(path)
         except ConfigError as err:
+            refused += 1
             assert str(path) in str(err) or "config key" in str(err), str(err)
+        else:
+            assert cfg == prepare_config(yaml.safe_load(text[:cut]) or {}), cut
+            assert len(cfg["studies"]) <= len(yaml.safe_load(text)["studies"])
+    assert refused >= 1
 
 
 # --------------------------------------------------------------------------- (b) the commands
@@ -685,12 +701,18 @@ def test_d_a_missing_openfoam_is_refused_before_the_run_starts_and_a_rerun_works
     assert "is not an hcsflow case" not in err, err
 
 
-@pytest.mark.skipif(shutil.which("reactingTwoPhaseEulerFoam") is None,
-                    reason="checks the error without OpenFOAM where it is installed")
-def test_d_the_solver_is_found_where_it_is_installed() -> None:
+def test_d_the_solver_is_found_where_it_is_installed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The check that refuses a missing OpenFOAM finds nothing missing here, where the installer
+    (envs/debian-packages.txt) put it, on one rank and on several; with nothing on PATH it
+    names every program a run needs."""
+    from hcsflow.backends.tfm.backend import openfoam_missing
     from hcsflow.backends.tfm.case import SOLVER
 
-    assert shutil.which(SOLVER) is not None and shutil.which("blockMesh") is not None
+    assert openfoam_missing(1) == [], "OpenFOAM missing: run scripts/install_system_packages.sh"
+    assert openfoam_missing(2) == []
+    monkeypatch.setenv("PATH", "")
+    assert openfoam_missing(2) == ["blockMesh", SOLVER, "decomposePar", "reconstructPar",
+                                   "mpirun"]
 
 
 # --------------------------------------------------------------------------- (e) phi out of reach

@@ -407,3 +407,48 @@ def test_new_files_record_the_convention(tmp_path: Path) -> None:
     wrong = _run()
     wrong.attrs["spectra_convention"] = "shell_average_v1"
     assert any("spectra_convention" in p for p in validate_run(wrong))
+
+
+def _flip_a_data_byte(path: Path, values: np.ndarray) -> None:
+    """Change one byte inside the stored data of ``values`` (found by its bytes in the file)."""
+    raw = bytearray(path.read_bytes())
+    at = raw.find(np.ascontiguousarray(values, dtype=np.float64).tobytes()[:16])
+    assert at > 0, "the data were not found in the file"
+    raw[at + 5] ^= 0x5A
+    path.write_bytes(bytes(raw))
+
+
+def test_every_written_netcdf_carries_checksums_and_a_flipped_byte_names_the_file(
+        tmp_path: Path) -> None:
+    """Run files, initial states and final states are written with HDF5's fletcher32 checksum
+    on every variable; a changed byte of the data is then a read error that names the file and
+    says it is damaged (without the checksum the same byte read back as a wrong number)."""
+    import netCDF4
+
+    from hcsflow.initial import initial_state_dataset, read_initial_state, write_initial_state
+    from hcsflow.snapshot import particle_state, read_state, write_state
+
+    run = _run()
+    state = initial_state_dataset(0.2, 6.0, 1, 0)
+    final = particle_state(state["position"].values, state["velocity"].values, 6.0, 2.0, {})
+    cases = [
+        (write_run(run, tmp_path / "run.nc"), run["T_ratio"].values, read_run,
+         RunFileError),
+        (write_initial_state(state, tmp_path / "init.nc"), state["velocity"].values,
+         lambda p: read_initial_state(p), ValueError),
+        (write_state(final, tmp_path / "final.nc"), final["position"].values, read_state,
+         ValueError),
+    ]
+    for path, values, reader, error in cases:
+        with netCDF4.Dataset(path) as nc:
+            assert all(v.filters()["fletcher32"] for v in nc.variables.values()), path
+        _flip_a_data_byte(path, values)
+        with pytest.raises(error, match="damaged") as info:
+            reader(path)
+        assert str(path) in str(info.value)
+    # the same flip in a file written without the checksum reads back, wrongly
+    plain = tmp_path / "plain.nc"
+    run.to_netcdf(plain, engine="netcdf4")
+    _flip_a_data_byte(plain, run["T_ratio"].values)
+    with xr.open_dataset(plain) as back:
+        assert not np.array_equal(back["T_ratio"].values, run["T_ratio"].values)

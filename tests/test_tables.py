@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hcsflow import paper, theory
+from hcsflow import paper
+from hcsflow.kinetic import hcst
 from hcsflow.tables import table1_dataset, table1_frame, table1_summary
 
 
@@ -33,7 +34,7 @@ def test_re5_column_matches_paper(table, phi, restitution):
 def test_other_columns_are_computed_at_stated_re_and_flagged(table):
     for _, row in table[table.re_t0 != 5].iterrows():
         assert row.t_inf == pytest.approx(
-            theory.frozen_time(row.phi, row.restitution, row.re_t0), rel=1e-12)
+            hcst.frozen_time(row.phi, row.restitution, row.re_t0), rel=1e-12)
         assert "differs" in row.note
     typo = table[(table.phi == 0.3) & (table.restitution == 0.8) & (table.re_t0 == 10)]
     assert "typo" in typo.note.iloc[0]
@@ -41,7 +42,7 @@ def test_other_columns_are_computed_at_stated_re_and_flagged(table):
 
 def test_implied_re_t0_reproduces_printed_value(table):
     for _, row in table.iterrows():
-        t = theory.frozen_time(row.phi, row.restitution, row.re_t0_implied)
+        t = hcst.frozen_time(row.phi, row.restitution, row.re_t0_implied)
         assert t == pytest.approx(row.t_inf_paper, rel=1e-8)
 
 

@@ -5,9 +5,13 @@ method names, run-output contract, criteria) reads it. Each entry names the modu
 ``BACKEND`` attribute implements the protocol; a module is imported when its backend is first
 used, so listing the names costs nothing.
 
-- ``dns``: particle-resolved lattice-Boltzmann DNS (:mod:`hcsflow.backends.dns`);
-- ``cfd_dem``: LIGGGHTS soft spheres coupled to a periodic gas (:mod:`hcsflow.backends.cfd_dem`);
-- ``tfm``: kinetic-theory two-fluid model (:mod:`hcsflow.backends.tfm`).
+- ``dns``: particle-resolved lattice-Boltzmann DNS (:mod:`hcsflow.backends.dns.backend`);
+- ``cfd_dem``: LIGGGHTS soft spheres coupled to a periodic gas
+  (:mod:`hcsflow.backends.cfd_dem.backend`);
+- ``tfm``: kinetic-theory two-fluid model (:mod:`hcsflow.backends.tfm.backend`).
+
+The registry imports only the protocol (:mod:`.base`); a backend's package ``__init__`` imports
+nothing, so importing one module of a backend does not load the others.
 """
 
 from __future__ import annotations
@@ -15,10 +19,8 @@ from __future__ import annotations
 import contextlib
 import importlib
 from collections.abc import Iterator, Mapping
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from hcsflow.backends.base import Backend
+from hcsflow.backends.base import Backend
 
 
 class Registry(Mapping[str, "Backend"]):
@@ -59,9 +61,9 @@ class Registry(Mapping[str, "Backend"]):
 
 #: The methods: name -> module holding its ``BACKEND``. The only list of methods.
 BACKENDS = Registry({
-    "dns": "hcsflow.backends.dns",
-    "cfd_dem": "hcsflow.backends.cfd_dem",
-    "tfm": "hcsflow.backends.tfm",
+    "dns": "hcsflow.backends.dns.backend",
+    "cfd_dem": "hcsflow.backends.cfd_dem.backend",
+    "tfm": "hcsflow.backends.tfm.backend",
 })
 
 

@@ -16,12 +16,11 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
-if TYPE_CHECKING:
-    from hcsflow.case import RunCase
-    from hcsflow.criteria.rules import Criterion
-    from hcsflow.settings import SchemaSettings
+from hcsflow.case import RunCase
+from hcsflow.criteria.rules import Criterion
+from hcsflow.settings import SchemaSettings
 
 
 @dataclass(frozen=True)

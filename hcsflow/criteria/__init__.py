@@ -71,74 +71,63 @@ no onset time until it has fallen below and risen again (flag ``starts_above``);
 
 from __future__ import annotations
 
-from hcsflow.criteria.assess import (
-    CriterionResult,
-    assess,
-    assess_many,
-    assess_tables,
-)
-from hcsflow.criteria.critical_size import CONVENTIONS, STATUSES, critical_size
-from hcsflow.criteria.options import (
-    MOMENTUM_PARTS,
-    OPTION_COLUMNS,
-    REPLICATE_RULES,
-    TIME_RULES,
-    CriteriaOptions,
-    options_record,
-)
-from hcsflow.criteria.rules import Criterion, DphiCriterion, RatioCriterion
-from hcsflow.criteria.series import (
-    CONDITION_ATTRS,
-    ONSET_FLAGS,
-    Onset,
-    condition_key,
-    first_crossing,
-    group_by_condition,
-    max_until,
-    onset,
-    tail_slope,
-    value_at,
-)
-from hcsflow.criteria.survival import Onsets, fraction_at, kaplan_meier
-from hcsflow.criteria.tables import write_tables
-from hcsflow.criteria.time_dependence import (
-    critical_size_time,
-    critical_size_time_table,
-    onset_tables,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    "CONDITION_ATTRS",
-    "CONVENTIONS",
-    "MOMENTUM_PARTS",
-    "ONSET_FLAGS",
-    "OPTION_COLUMNS",
-    "REPLICATE_RULES",
-    "STATUSES",
-    "TIME_RULES",
-    "CriteriaOptions",
-    "Criterion",
-    "CriterionResult",
-    "DphiCriterion",
-    "Onset",
-    "Onsets",
-    "RatioCriterion",
-    "assess",
-    "assess_many",
-    "assess_tables",
-    "condition_key",
-    "critical_size",
-    "critical_size_time",
-    "critical_size_time_table",
-    "first_crossing",
-    "fraction_at",
-    "group_by_condition",
-    "kaplan_meier",
-    "max_until",
-    "onset",
-    "onset_tables",
-    "options_record",
-    "tail_slope",
-    "value_at",
-    "write_tables",
-]
+# A name that is also a module of this package is bound here, so that importing the module
+# (which sets the package's attribute to it) cannot hide the function.
+from hcsflow.criteria.critical_size import CONVENTIONS as CONVENTIONS
+from hcsflow.criteria.critical_size import STATUSES as STATUSES
+from hcsflow.criteria.critical_size import critical_size as critical_size
+
+#: Name -> the module (of this package) that defines it. Imported on first use, so that the
+#: lower modules (:mod:`.options`, :mod:`.series`, :mod:`.rules`, which the backends' protocol
+#: uses) load without the upper ones (:mod:`.assess` and what follows it read the backend
+#: registry): no import cycle through this package.
+_EXPORTS: dict[str, str] = {
+    "CriterionResult": "assess",
+    "assess": "assess",
+    "assess_many": "assess",
+    "assess_tables": "assess",
+    "MOMENTUM_PARTS": "options",
+    "OPTION_COLUMNS": "options",
+    "REPLICATE_RULES": "options",
+    "TIME_RULES": "options",
+    "CriteriaOptions": "options",
+    "options_record": "options",
+    "Criterion": "rules",
+    "DphiCriterion": "rules",
+    "RatioCriterion": "rules",
+    "Onsets": "survival",
+    "fraction_at": "survival",
+    "kaplan_meier": "survival",
+    "write_tables": "tables",
+    "critical_size_time": "time_dependence",
+    "critical_size_time_table": "time_dependence",
+    "onset_tables": "time_dependence",
+    "CONDITION_ATTRS": "series",
+    "ONSET_FLAGS": "series",
+    "Onset": "series",
+    "condition_key": "series",
+    "first_crossing": "series",
+    "group_by_condition": "series",
+    "max_until": "series",
+    "onset": "series",
+    "tail_slope": "series",
+    "value_at": "series",
+}
+
+__all__ = sorted([*_EXPORTS, "CONVENTIONS", "STATUSES", "critical_size"])
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -32,8 +32,9 @@ from hcsflow.criteria.series import (
     replicate_series,
 )
 from hcsflow.criteria.survival import Onsets, fraction_at, fraction_critical_size, fraction_summary
-from hcsflow.output import T_END_RTOL, T_STAR_UNITS, check_variant, run_label, validate_run
+from hcsflow.output import check_variant, run_label, validate_run
 from hcsflow.provenance import netcdf_attrs, software_versions
+from hcsflow.units import T_END_RTOL, T_STAR_UNITS
 
 
 def _any_rule_row(per_rep: list[dict[str, Any]], mean_values: dict[str, Any]) -> dict[str, Any]:
@@ -218,7 +219,7 @@ def assess(
     base = CriteriaOptions(t_end=t_end, **options)
     run_method, phi, restitution, re_t0, rho_star = check_runs(runs, method, base)
     method = run_method
-    opt = base.for_method(method)
+    opt = base.for_method(method, BACKENDS[method].criterion)
 
     by_size = runs_by_size(runs)
 

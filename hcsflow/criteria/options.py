@@ -8,8 +8,9 @@ config's ``criteria:`` section and ``hcsflow criteria`` set them; every table re
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -23,6 +24,14 @@ TIME_RULES: tuple[str, ...] = ("by_t_end", "at_t_end")
 #: ``fraction``: the fraction of replicates clustered by ``t_end`` (Kaplan-Meier, of the onset
 #: times) reaches ``fraction_threshold`` (:mod:`hcsflow.criteria.survival`).
 REPLICATE_RULES: tuple[str, ...] = ("any", "mean", "fraction")
+
+
+class MethodRules(Protocol):
+    """What :meth:`CriteriaOptions.for_method` reads of a method's criterion."""
+
+    paper_rules: Mapping[str, str]
+    time_rules: tuple[str, ...]
+    time_rule_note: str
 
 
 @dataclass(frozen=True)
@@ -74,14 +83,10 @@ class CriteriaOptions:
         if not isinstance(self.count_initial, bool | np.bool_):
             raise ValueError(f"count_initial = {self.count_initial!r} must be true or false")
 
-    def for_method(self, method: str) -> CriteriaOptions:
-        """These options with the method's paper rules (its backend's criterion) filled in
-        where they are ``None``; ValueError if a rule does not apply to the method."""
-        from hcsflow.backends import BACKENDS
-
-        if method not in BACKENDS:
-            raise ValueError(f"method = {method!r} is not one of {list(BACKENDS)}")
-        criterion = BACKENDS[method].criterion
+    def for_method(self, method: str, criterion: MethodRules) -> CriteriaOptions:
+        """These options with the method's paper rules (``criterion``: its backend's criterion,
+        :mod:`hcsflow.criteria.rules`) filled in where they are ``None``; ValueError if a rule
+        does not apply to the method."""
         rules = {k: getattr(self, k) or v for k, v in criterion.paper_rules.items()}
         if rules["time_rule"] not in criterion.time_rules:
             raise ValueError(

@@ -16,7 +16,7 @@ import numpy as np
 import xarray as xr
 
 from hcsflow.criteria.options import CriteriaOptions
-from hcsflow.output import T_END_RTOL
+from hcsflow.units import T_END_RTOL
 
 #: Values of the onset flags ``t_vv_flag``, ``t_c_flag``, ``t_c23_flag``.
 ONSET_FLAGS: tuple[str, ...] = ("crossed", "never", "starts_above", "counted_at_start")

@@ -10,7 +10,7 @@ from typing import Any
 import pandas as pd
 import xarray as xr
 
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import atomic_path, write_netcdf
 from hcsflow.criteria import time_dependence
 from hcsflow.criteria.assess import assess_tables
 from hcsflow.criteria.options import OPTION_COLUMNS
@@ -60,6 +60,5 @@ def write_tables(
         first = summary.iloc[0].to_dict()
         ds.attrs.update(netcdf_attrs({k: first[k] for k in OPTION_COLUMNS}))
         ds.attrs.update({"n_runs": len(runs), **software_versions()})
-        with atomic_path(netcdf) as tmp:
-            ds.to_netcdf(tmp, engine="netcdf4")
+        write_netcdf(ds, netcdf)
     return summary

@@ -98,7 +98,7 @@ def critical_size_time(runs: Sequence[xr.Dataset], t_end: float = 200.0, **optio
     runs = list(runs)
     base = CriteriaOptions(t_end=t_end, **options)
     method = check_runs(runs, None, base)[0]
-    opt = base.for_method(method)
+    opt = base.for_method(method, BACKENDS[method].criterion)
     criterion = BACKENDS[method].criterion
     by_size = runs_by_size(runs)
     sizes = sorted(by_size)
@@ -176,7 +176,8 @@ def critical_size_time_table(runs: Sequence[xr.Dataset], t_end: float = 200.0, *
         for variant in variants:
             variant = {k: v for k, v in variant.items() if v is not None}
             table = critical_size_time(group, t_end=t_end, **variant)
-            opt = CriteriaOptions(t_end=t_end, **variant).for_method(key[0])
+            opt = CriteriaOptions(t_end=t_end, **variant).for_method(
+                key[0], BACKENDS[key[0]].criterion)
             tables.append(_condition_columns(table, key, options_record(opt)))
     if not tables:
         raise ValueError("runs must hold at least one run, got none")
@@ -198,7 +199,7 @@ def onset_tables(runs: Sequence[xr.Dataset], t_end: float = 200.0, **options: An
     for key, group in group_by_condition(runs).items():
         base = CriteriaOptions(t_end=t_end, **options)
         check_runs(group, None, base)
-        opt = base.for_method(key[0])
+        opt = base.for_method(key[0], BACKENDS[key[0]].criterion)
         criterion = BACKENDS[key[0]].criterion
         events = [e for e in ONSET_EVENTS if e != "t_dphi"
                   or all("dphi_max" in r for r in group)]

@@ -170,9 +170,10 @@ def register_cli(figure_sub: argparse._SubParsersAction) -> None:
     p = figure_sub.add_parser(
         "stability", help="linear-theory L*_c (vortex, clustering) against phi at t* = 0 and "
         "--t-star", description="Critical sizes L*_c = 2 pi/k_c of the linearised GTSH model "
-        "about the HCSt (hcsflow.linear_stability) against phi at t* = 0 and --t-star, a panel "
-        "per --restitution; optionally the simulated L*_c of critical-size tables. Sizes with "
-        "every size stable (inf) or unstable (0) are kept in the table and marked by triangles.")
+        "about the HCSt (hcsflow.kinetic.linear_stability) against phi at t* = 0 and --t-star, a "
+        "panel per --restitution; optionally the simulated L*_c of critical-size tables. Sizes "
+        "with every size stable (inf) or unstable (0) are kept in the table and marked by "
+        "triangles.")
     p.add_argument("--phi", type=float, nargs="+", default=None,
                    help="solids fractions (default 0.05 to 0.5 in steps of 0.025)")
     p.add_argument("--restitution", type=float, nargs="+", default=[0.9, 0.8],

@@ -3,7 +3,7 @@
 Panels, colours by ``L*``:
 
 - ``T/T0`` against ``t*`` (semi-log): the replicate mean (thick) and each replicate (thin), with
-  the HCSt closed form (:func:`hcsflow.theory.temperature_ratio`, dashed black);
+  the HCSt closed form (:func:`hcsflow.kinetic.hcst.temperature_ratio`, dashed black);
 - ``R1/R2`` and ``P1/P2`` (shell-sum spectra by default, :func:`hcsflow.spectra.mode_ratios`):
   the replicate mean **of the ratio** (line) and its min-max spread over the replicates (band),
   with the critical value 1 (the CFD-DEM criterion uses ``mean(R1)/mean(R2)`` instead, which the
@@ -30,8 +30,7 @@ import matplotlib as mpl
 import numpy as np
 import xarray as xr
 
-from hcsflow import theory
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import write_netcdf
 from hcsflow.backends import BACKENDS
 from hcsflow.criteria.growth import run_growth
 from hcsflow.criteria.options import CriteriaOptions
@@ -44,6 +43,7 @@ from hcsflow.figures._common import (
     plt,
     save_figure,
 )
+from hcsflow.kinetic import hcst
 from hcsflow.output import check_variant, read_run
 from hcsflow.provenance import software_versions
 from hcsflow.spectra import mode_ratios
@@ -112,7 +112,7 @@ def diagnostics_dataset(runs: Sequence[str | os.PathLike[str] | xr.Dataset],
                                                    for d in datasets)
     opt = CriteriaOptions(t_end=decision, spectrum=spectrum, growth_window=growth_window)
     if criterion is not None:
-        opt = opt.for_method(method)
+        opt = opt.for_method(method, criterion)
     per_size = []
     for size in sizes:
         group = sorted(by_size[size], key=lambda d: int(d.attrs["replicate"]))
@@ -160,10 +160,10 @@ def diagnostics_dataset(runs: Sequence[str | os.PathLike[str] | xr.Dataset],
             out[f"{name}_min"] = out[name].min("member", skipna=True)
             out[f"{name}_max"] = out[name].max("member", skipna=True)
     t_all = out["t_star"].values
-    hcst = _hcst_options(first)
-    out["T_hcst"] = ("t_star", np.asarray(theory.temperature_ratio(
+    hcst_options = _hcst_options(first)
+    out["T_hcst"] = ("t_star", np.asarray(hcst.temperature_ratio(
         t_all, float(first["phi"]), float(first["restitution"]), float(first["re_t0"]),
-        float(first["rho_star"]), **hcst), dtype=float))
+        float(first["rho_star"]), **hcst_options), dtype=float))
     units = {"T_ratio": "1", "R1R2": "1", "P1P2": "1", "R1": "1", "dphi_max": "1",
              "R1_rate": "sqrt(T0)/d", "R1_rate_se": "sqrt(T0)/d", "R1_rate_theory": "sqrt(T0)/d",
              "growth_t_start": "d/sqrt(T0)", "growth_t_stop": "d/sqrt(T0)",
@@ -177,8 +177,8 @@ def diagnostics_dataset(runs: Sequence[str | os.PathLike[str] | xr.Dataset],
     out.attrs.update({k: (str(first[k]) if k == "method" else float(first[k]))
                       for k in CONDITION})
     out.attrs.update(growth_window=float(opt.growth_window), growth_t_end=float(opt.t_end))
-    out.attrs.update(spectrum=spectrum, hcst_k_form=hcst.get("k_form", "mfix_exa"),
-                     hcst_eps_m=hcst.get("eps_m", theory.DEFAULT_EPS_M),
+    out.attrs.update(spectrum=spectrum, hcst_k_form=hcst_options.get("k_form", "mfix_exa"),
+                     hcst_eps_m=hcst_options.get("eps_m", hcst.DEFAULT_EPS_M),
                      ratio_definition="replicate mean, min and max of the ratio of each "
                                       "replicate (not mean(R1)/mean(R2))",
                      **software_versions())
@@ -287,8 +287,7 @@ def diagnostics(
                 transform=ax.transAxes)
     images = save_figure(fig, outs)
     target = data_path(outs, data, ".nc")
-    with atomic_path(target) as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4")
+    write_netcdf(ds, target)
     return FigureResult(images=images, data=target, caption=caption, table=ds, figure=fig)
 
 

@@ -13,8 +13,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from hcsflow import theory  # noqa: E402
 from hcsflow._atomic import atomic_path  # noqa: E402
+from hcsflow.kinetic import hcst  # noqa: E402
 from hcsflow.provenance import software_versions  # noqa: E402
 
 
@@ -25,8 +25,8 @@ def hcst_dataset(
     t_end: float = 1000.0,
     n_times: int = 400,
     rho_star: float = 1000.0,
-    k_form: theory.KForm = "mfix_exa",
-    eps_m: float = theory.DEFAULT_EPS_M,
+    k_form: hcst.KForm = "mfix_exa",
+    eps_m: float = hcst.DEFAULT_EPS_M,
 ) -> xr.Dataset:
     """HCSt temperature ``T/T0`` against ``t*`` for every (phi, restitution, re_t0), closed form.
 
@@ -40,8 +40,8 @@ def hcst_dataset(
     for (i, p), (j, e), (k, r) in itertools.product(
         enumerate(phi), enumerate(restitution), enumerate(re_t0)
     ):
-        y[i, j, k] = theory.temperature_ratio(t, p, e, r, rho_star, k_form, eps_m)
-        t_inf[i, j, k] = theory.frozen_time(p, e, r, rho_star, k_form, eps_m)
+        y[i, j, k] = hcst.temperature_ratio(t, p, e, r, rho_star, k_form, eps_m)
+        t_inf[i, j, k] = hcst.frozen_time(p, e, r, rho_star, k_form, eps_m)
     return xr.Dataset(
         {
             "T_ratio": ((*dims, "t_star"), y, {"long_name": "HCSt temperature T/T0",

@@ -1,8 +1,9 @@
 r"""The linear-theory critical sizes ``L*_c`` of the vortex and clustering instabilities of the
-gas-solid HCSt (GTSH, :mod:`hcsflow.linear_stability`) against phi, at ``t* = 0`` and at a
+gas-solid HCSt (GTSH, :mod:`hcsflow.kinetic.linear_stability`) against phi, at ``t* = 0`` and at a
 decision time (default 200, the paper's).
 
-For every ``(phi, e, t*)``, :func:`hcsflow.linear_stability.critical_sizes` at the HCSt state
+For every ``(phi, e, t*)``, :func:`hcsflow.kinetic.linear_stability.critical_sizes` at the HCSt
+state
 ``theta_H(t*)``: ``L*_c = 2 pi/k_c`` (in ``d``), ``k_c`` the largest wavenumber at which the
 largest scaled growth rate of the mode family is zero. Two limits are kept as they are, in the
 table and on the figure:
@@ -35,8 +36,7 @@ import pandas as pd
 import xarray as xr
 from matplotlib.lines import Line2D
 
-from hcsflow import gtsh, linear_stability, theory
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import atomic_path, write_netcdf
 from hcsflow._checks import check_phi, check_positive
 from hcsflow.figures._common import (
     METHOD_STYLES,
@@ -56,6 +56,7 @@ from hcsflow.figures.critical_size import (
     _select,
     critical_size_rows,
 )
+from hcsflow.kinetic import gtsh, hcst, linear_stability
 from hcsflow.provenance import software_versions
 
 #: Default solids fractions: 0.05 to 0.5 in steps of 0.025 (including the paper's 0.1-0.3).
@@ -89,8 +90,8 @@ def linear_stability_dataset(
     re_t0: float = 5.0,
     rho_star: float = 1000.0,
     gas: linear_stability.GasModel = "two_fluid",
-    k_form: theory.KForm = "mfix_exa",
-    eps_m: float = theory.DEFAULT_EPS_M,
+    k_form: hcst.KForm = "mfix_exa",
+    eps_m: float = hcst.DEFAULT_EPS_M,
 ) -> xr.Dataset:
     """``L*_c`` (vortex, clustering; in ``d``), ``k_c`` (``1/d``) and ``theta_H`` on the grid
     ``phi x restitution x t_star``, ``t_star = (0, t_star)`` (just 0 if ``t_star = 0``).
@@ -155,8 +156,8 @@ def linear_stability_dataset(
     }
     attrs: dict[str, Any] = {
         "title": "Linear-theory critical sizes of the gas-solid HCSt (GTSH)",
-        "theory": "hcsflow.linear_stability (docs/tfm_theory.md): scaled linear equations about "
-                  "the HCSt at theta_H(t*), quasi-static eigenvalues; L*_c = 2 pi/k_c",
+        "theory": "hcsflow.kinetic.linear_stability (docs/tfm_theory.md): scaled linear equations "
+                  "about the HCSt at theta_H(t*), quasi-static eigenvalues; L*_c = 2 pi/k_c",
         "gas": str(gas), "re_t0": float(re_t0), "rho_star": float(rho_star),
         "k_form": str(k_form), "eps_m": float(eps_m),
         "neighbour_effect": "zero in the linearisation (quadratic in the slip)",
@@ -168,14 +169,13 @@ def linear_stability_dataset(
 
 def _write_data(ds: xr.Dataset, path: Path) -> Path:
     suffix = path.suffix.lower()
+    if suffix == ".nc":
+        return write_netcdf(ds, path)
+    frame = ds.to_dataframe().reset_index()
+    for name in ("gas", "re_t0", "rho_star", "k_form", "eps_m"):
+        frame[name] = ds.attrs[name]
     with atomic_path(path) as tmp:
-        if suffix == ".nc":
-            ds.to_netcdf(tmp, engine="netcdf4")
-        else:
-            frame = ds.to_dataframe().reset_index()
-            for name in ("gas", "re_t0", "rho_star", "k_form", "eps_m"):
-                frame[name] = ds.attrs[name]
-            frame.to_csv(tmp, index=False)
+        frame.to_csv(tmp, index=False)
     return path
 
 

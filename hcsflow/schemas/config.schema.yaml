@@ -279,7 +279,7 @@ properties:
           re_t0: {$ref: "#/$defs/re_t0", default: 5.0}
       stability:
         description: >
-          The linear-theory figure (hcsflow.linear_stability): the GTSH critical sizes L*_c of the
+          The linear-theory figure (hcsflow.kinetic.linear_stability): the GTSH critical sizes L*_c of the
           vortex and clustering modes against phi at t* = 0 and at t_star, at fig1's Re_T0 and
           restitutions, with the simulated L*_c of the studies beside them.
         type: object

@@ -94,9 +94,13 @@ class ToyBackend:
 @pytest.fixture()
 def toy(monkeypatch: pytest.MonkeyPatch):
     """The toy method with its schema section, registered for one test."""
-    schema = copy.deepcopy(config.load_schema())
+    from hcsflow import schema as schema_module
+
+    schema = copy.deepcopy(schema_module.load_schema())
     schema["properties"]["toy"] = TOY_SECTION
+    # the config reads the schema through its own name and the value checks through theirs
     monkeypatch.setattr(config, "load_schema", lambda path=None: schema)
+    monkeypatch.setattr(schema_module, "load_schema", lambda path=None: schema)
     with BACKENDS.added(ToyBackend()) as backend:
         yield backend
     assert "toy" not in BACKENDS

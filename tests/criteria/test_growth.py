@@ -83,7 +83,8 @@ def test_seeded_tfm_mode_grows_at_the_linear_rate() -> None:
     (phi 0.3, e 0.8, Re_T0 5, L* 24, where it grows), followed by the GTSH solver to t* 10:
     the growth rate of R1 = A^2 fitted by the tables' routine over t* 2-10 (the KT-TFM window,
     ending at t_end) matches the rate fitted alike to the linear theory integrated from the same
-    seed (hcsflow.linear_stability.integrate_mode) within 10% (measured 1.1%). The tables' own
+    seed (hcsflow.kinetic.linear_stability.integrate_mode) within 10% (measured 1.1%). The tables'
+    own
     theory column is the quasi-static rate at the window's middle (measured 9% above here: the
     rate falls from 0.17 to 0.06 over the window, and the mode lags its quasi-static value)."""
     from hcsflow.backends import BACKENDS

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hcsflow import theory
 from hcsflow.cli import main
 from hcsflow.figures import diagnostics
+from hcsflow.kinetic import hcst
 from hcsflow.output import write_run
 from tests.figures.synthetic import make_run
 
@@ -50,7 +50,7 @@ def test_particle_runs(particle_runs, tmp_path):
                                    rtol=1e-12)
         temps = np.stack([np.exp(-T / (50.0 + r)) for r in range(3)])
         np.testing.assert_allclose(ds["T_ratio_mean"].values[i], temps.mean(0), rtol=1e-12)
-    np.testing.assert_allclose(ds["T_hcst"].values, theory.temperature_ratio(T, 0.2, 0.9, 5.0),
+    np.testing.assert_allclose(ds["T_hcst"].values, hcst.temperature_ratio(T, 0.2, 0.9, 5.0),
                                rtol=1e-12)
 
     axes = [ax for ax in result.figure.axes if ax.get_visible() and ax.lines]

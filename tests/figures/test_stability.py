@@ -13,11 +13,11 @@ import xarray as xr
 from matplotlib.container import ErrorbarContainer
 from matplotlib.text import Annotation
 
-from hcsflow import gtsh
-from hcsflow import linear_stability as ls
 from hcsflow.cli import build_parser, main
 from hcsflow.figures import linear_stability_figure
 from hcsflow.figures.stability import linear_stability_dataset
+from hcsflow.kinetic import gtsh
+from hcsflow.kinetic import linear_stability as ls
 from tests.figures.synthetic import frame, summary_row
 
 PHIS = (0.1, 0.2, 0.3)

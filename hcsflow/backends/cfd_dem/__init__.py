@@ -14,7 +14,3 @@ beside the output (``<out>.work/``), starts the worker, relays its progress and,
 the loop fails, exits non-zero with the tail of LIGGGHTS' log, keeping the work directory (logs
 and the last checkpoint). Started again with the same arguments, it resumes from the checkpoint.
 """
-
-from hcsflow.backends.cfd_dem.backend import BACKEND
-
-__all__ = ["BACKEND"]

@@ -16,14 +16,38 @@ from typing import Any
 from hcsflow.backends.base import Estimate, SolverFailed
 from hcsflow.backends.cfd_dem.settings import CFDDEMCase, CFDDEMSettings
 from hcsflow.case import RunCase
-from hcsflow.config import ConfigError, check_drag_step
 from hcsflow.criteria.rules import RatioCriterion
+from hcsflow.dem import dem_parameters, drag_step_ratio
+from hcsflow.placement import n_particles
+from hcsflow.schema import ConfigError
 
 #: Particle-steps per second of one coupled run on one core, gas coupling and pressure force
 #: included (BENCHMARKS.md: 1.3-1.75e7 at L* 20, phi 0.3), and the start of a run (LIGGGHTS,
 #: the worker process, the output).
 _PARTICLE_STEPS_PER_S = 1.5e7
 _START_SECONDS = 2.0
+
+
+#: Largest CFD-DEM coupling step allowed, as a fraction of a particle's drag relaxation time.
+MAX_DRAG_STEP = 0.2
+
+
+def check_drag_step(phi: float, restitution: float, re_t0: float, rho_star: float,
+                    settings: dict[str, Any], where: str = "") -> None:
+    """ConfigError unless the CFD-DEM coupling step is at most :data:`MAX_DRAG_STEP` of a
+    particle's drag relaxation time (:func:`hcsflow.dem.drag_step_ratio`; the margin of 5
+    is for denser spots, whose drag is larger). ``settings``: the ``cfd_dem`` section."""
+    ratio = drag_step_ratio(
+        phi, restitution, re_t0, rho_star, coll_fraction=settings["coll_fraction"],
+        thermal_drag=settings["thermal_drag"] == "wylie", k_form=settings["k_form"],
+        eps_m=settings["eps_m"])
+    if ratio > MAX_DRAG_STEP:
+        raise ConfigError(
+            f"{where}CFD-DEM at phi = {phi:g}, rho_star = {rho_star:g}, re_t0 = {re_t0:g}: the "
+            f"coupling step is {ratio:.3g} of a particle's drag relaxation time, above "
+            f"{MAX_DRAG_STEP:g}; the drag is explicit on the particles and would be inaccurate "
+            f"or unstable. Raise rho_star or re_t0, or shorten the step (raise cfd_dem."
+            f"coll_fraction, in [2, 1000])")
 
 
 class CfdDemBackend:
@@ -53,9 +77,6 @@ class CfdDemBackend:
                             settings.as_dict())
 
     def estimate(self, case: RunCase, settings: Any) -> Estimate:
-        from hcsflow.dem import dem_parameters
-        from hcsflow.placement import n_particles
-
         dem = dem_parameters(case.phi, case.restitution, coll_fraction=settings.coll_fraction,
                              dem_substeps=settings.dem_substeps)
         n = n_particles(case.phi, case.box_length)

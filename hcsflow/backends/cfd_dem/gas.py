@@ -64,7 +64,7 @@ import math
 import numba
 import numpy as np
 
-from hcsflow import theory
+from hcsflow.kinetic import hcst
 from hcsflow.units import lj_units
 
 PARTICLE_VOLUME = math.pi / 6.0
@@ -96,7 +96,8 @@ THERMAL_DRAG = ("none", "wylie")
 
 @numba.njit(cache=True, inline="always")
 def _r_diss(phi: float, re_t: float, k_mfix_exa: bool, ln_eps_m: float) -> float:
-    """``R_diss = R0(phi) + K(phi) Re_T`` as :func:`hcsflow.theory.r_diss` (Wylie et al. 2003)."""
+    """``R_diss = R0(phi) + K(phi) Re_T`` as :func:`hcsflow.kinetic.hcst.r_diss` (Wylie et al.
+    2003)."""
     one = 1.0 - phi
     ln_phi = math.log(phi)
     ln_one = math.log(one)
@@ -310,7 +311,7 @@ class PeriodicGas:
 
     def __init__(self, box_length: float, n_cells: int, rho_f: float, mu_f: float, dt: float,
                  advection: bool = True, phi_max: float = 0.64, thermal_drag: str = "none",
-                 k_form: str = "mfix_exa", eps_m: float = theory.DEFAULT_EPS_M,
+                 k_form: str = "mfix_exa", eps_m: float = hcst.DEFAULT_EPS_M,
                  pressure_force: bool = True,
                  mean_pressure_gradient: np.ndarray | None = None) -> None:
         if n_cells < 2:
@@ -318,9 +319,9 @@ class PeriodicGas:
         if thermal_drag not in THERMAL_DRAG:
             raise ValueError(f"thermal_drag = {thermal_drag!r} is not allowed: must be one of "
                              f"{THERMAL_DRAG}")
-        if k_form not in theory.K_FORMS:
+        if k_form not in hcst.K_FORMS:
             raise ValueError(f"k_form = {k_form!r} is not allowed: must be one of "
-                             f"{theory.K_FORMS}")
+                             f"{hcst.K_FORMS}")
         if not 0.0 < eps_m < 1.0:
             raise ValueError(f"eps_m = {eps_m!r} is out of range: must be in (0, 1)")
         self.thermal_drag = thermal_drag

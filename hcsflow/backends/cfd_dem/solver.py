@@ -38,7 +38,7 @@ import jinja2
 import numpy as np
 import xarray as xr
 
-from hcsflow._atomic import atomic_path
+from hcsflow._atomic import atomic_path, write_netcdf
 from hcsflow.backends.cfd_dem.gas import PeriodicGas, gas_properties, grid_cells
 from hcsflow.backends.cfd_dem.liggghts import Liggghts
 from hcsflow.backends.cfd_dem.settings import CFDDEMCase, CFDDEMSettings
@@ -430,8 +430,7 @@ class Simulation:
                     "xyz": ["x", "y", "z"]},
             attrs={"box_length": self.case.box_length, "method": "cfd_dem"},
         )
-        with atomic_path(path) as tmp:
-            ds.to_netcdf(tmp, engine="netcdf4")
+        write_netcdf(ds, path)
 
 
 def write_vtk_snapshots(snapshot_file: Path, directory: Path, count: int = 3) -> list[Path]:

@@ -73,7 +73,7 @@ def binary_collision(restitution: float, phi: float = 0.2, dem_substeps: int = 2
 
 
 def _validate_cli(args) -> int:
-    from hcsflow.config import ConfigError, check_setting, check_value
+    from hcsflow.schema import ConfigError, check_setting, check_value
 
     check_value("restitution", args.restitution, "--restitution")
     check_value("phi", args.phi, "--phi")

@@ -1,12 +1,13 @@
 """Particle-resolved DNS of the gas-solid HCS: D3Q19 TRT lattice Boltzmann with moving spheres.
 
 Modules: :mod:`.lattice` (D3Q19 constants, TRT rates), :mod:`.kernels_cpu` (numba, parallel
-CPU), :mod:`.kernels_cuda` (numba.cuda), :mod:`.solid_map` (solid nodes of the spheres),
-:mod:`.bounce_back` (bounce-back, momentum exchange), :mod:`.covering` (refill, covered nodes),
-:mod:`.contacts` (lubrication, hard-sphere collisions), :mod:`.solver` (units, time step),
-:mod:`.hcs` (the HCS run: output contract, progress, checkpoints, resume), :mod:`.validate`
-(drag of a simple cubic array against Zick & Homsy, momentum),
-:mod:`.bench` (MLUPS).
+CPU), :mod:`.kernels_cuda` (numba.cuda) and :mod:`.particles_cuda` (the particles on the GPU),
+:mod:`.solid_map` (solid nodes of the spheres), :mod:`.stokes` (the drag of a fixed sphere
+array and its references), :mod:`.bounce_back` (bounce-back, momentum exchange),
+:mod:`.covering` (refill, covered nodes), :mod:`.contacts` (lubrication, hard-sphere
+collisions), :mod:`.solver` (units, time step), :mod:`.hcs` (the HCS run: output contract,
+progress, checkpoints, resume), :mod:`.validate` (drag of a simple cubic array against Zick &
+Homsy, momentum), :mod:`.bench` (MLUPS).
 
 Status (what is implemented and how it is tested):
 
@@ -33,7 +34,3 @@ Status (what is implemented and how it is tested):
 :mod:`.backend` is the method as a :class:`~hcsflow.backends.base.Backend` (``BACKEND``);
 :mod:`.cli` adds its validation and benchmark commands. Nothing here compiles kernels at import.
 """
-
-from hcsflow.backends.dns.backend import BACKEND
-
-__all__ = ["BACKEND"]

@@ -15,8 +15,8 @@ from typing import Any
 from hcsflow.backends.base import Estimate
 from hcsflow.backends.dns.settings import DNSSettings
 from hcsflow.case import RunCase
-from hcsflow.config import ConfigError
 from hcsflow.criteria.rules import RatioCriterion
+from hcsflow.schema import ConfigError
 from hcsflow.snapshot import final_state_path
 
 #: Lattice node updates per second of the fluid kernel per thread: on the CPU the in-place

@@ -17,7 +17,7 @@ from typing import Any
 def _refused_as_config_error() -> Iterator[None]:
     """A ValueError of the backend (a bad argument, named in its message) becomes a
     ConfigError, which the command line reports as a usage error."""
-    from hcsflow.config import ConfigError
+    from hcsflow.schema import ConfigError
 
     try:
         yield

@@ -42,7 +42,10 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from scipy.optimize import brentq
+
 from hcsflow.backends.dns import lattice
+from hcsflow.backends.dns.stokes import CALIBRATION_BOX, fixed_sphere_drag, hasimoto_k
 
 MODES = ("hydrodynamic", "input")
 """Allowed values of ``dns.radius_calibration``."""
@@ -82,18 +85,14 @@ def hydrodynamic_radius(resolution: int, input_radius: float,
 
     Solves ``F/(6 pi mu a_h U) = K_Hasimoto(4 pi a_h^3/(3 L^3))`` for ``a_h`` in the cell of
     ``L = round(3 resolution)`` nodes. Returns ``{"a_h", "a_input", "n", "run"}`` (``run`` the
-    raw drag run of :func:`.validate._fixed_sphere_drag`). Memoised: do not change the result.
+    raw drag run of :func:`.stokes.fixed_sphere_drag`). Memoised: do not change the result.
     """
-    from scipy.optimize import brentq
-
-    from hcsflow.backends.dns.validate import CALIBRATION_BOX, _fixed_sphere_drag, hasimoto_k
-
     radius = float(input_radius)
     n = int(round(CALIBRATION_BOX * int(resolution)))
     if not 0.25 * resolution <= radius <= 0.75 * resolution:
         raise ValueError(f"input_radius = {input_radius!r} must be within [d/4, 3d/4] of "
                          f"resolution d = {resolution}")
-    run = _fixed_sphere_drag(n, radius, nu, magic, dtype, device, tol, max_steps,
+    run = fixed_sphere_drag(n, radius, nu, magic, dtype, device, tol, max_steps,
                              offset=tuple(offset))
     ratio = run["force"] / (6.0 * math.pi * run["mu"] * run["superficial_velocity"])
 

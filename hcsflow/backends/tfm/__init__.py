@@ -32,9 +32,3 @@ imports from the others, never from this package):
 - :mod:`~hcsflow.backends.tfm.cli`: ``hcsflow bench tfm`` (``hcsflow run tfm`` is the generic
   run command, :mod:`hcsflow.run`).
 """
-
-from __future__ import annotations
-
-from hcsflow.backends.tfm.backend import BACKEND
-
-__all__ = ["BACKEND"]

@@ -18,12 +18,12 @@ import os
 from pathlib import Path
 from typing import Any
 
-from hcsflow import gtsh, linear_stability
 from hcsflow.backends.base import Estimate, SolverFailed
 from hcsflow.backends.tfm.settings import INITIAL_KINDS, TfmSettings
 from hcsflow.case import RunCase
-from hcsflow.config import ConfigError
 from hcsflow.criteria.rules import DphiCriterion
+from hcsflow.kinetic import gtsh, linear_stability
+from hcsflow.schema import ConfigError
 
 #: Cell updates per second of one rank of OpenFOAM's solver (BENCHMARKS.md: 1.3-1.55e5), and
 #: the start of a run (blockMesh, the case, reading the written times back).
@@ -40,7 +40,7 @@ def r1_growth_rate(attrs: Any, t_star: float) -> float:
     """The GTSH linear theory's growth rate ``d ln R1/dt*`` of a KT-TFM run at HCSt time
     ``t*`` (``sqrt(T0)/d``): twice the quasi-static rate of the solids-fraction amplitude of
     the dominant longitudinal (clustering) mode
-    (:func:`hcsflow.linear_stability.simulation_growth_rate`, two-fluid gas), the larger of
+    (:func:`hcsflow.kinetic.linear_stability.simulation_growth_rate`, two-fluid gas), the larger of
     the shell's two wavenumbers ``2 pi/L*`` and ``2 pi sqrt(2)/L*`` (``R1`` sums over
     ``round(|n|) = 1``: ``|n| = 1`` and ``sqrt(2)``), with the run's ``e``, ``rho*``,
     ``Re_T0``, ``tfm.eps_m`` and ``tfm.k_form`` (NaN for a file without those settings)."""
@@ -54,6 +54,19 @@ def r1_growth_rate(attrs: Any, t_star: float) -> float:
         linear_stability.simulation_growth_rate(k, t_star, float(attrs["phi"]), params,
                                                 "longitudinal", "solids_fraction")
         for k in (k1, math.sqrt(2.0) * k1))
+
+
+def openfoam_missing(ranks: int = 1) -> list[str]:
+    """The OpenFOAM v1912 programs a run of ``tfm.solver = openfoam`` on ``ranks`` ranks needs
+    that are not on PATH (``blockMesh``, the solver; with several ranks ``decomposePar``,
+    ``reconstructPar`` and ``mpirun``): what the run refuses to start without."""
+    import shutil
+
+    from hcsflow.backends.tfm.case import SOLVER
+
+    needed = ["blockMesh", SOLVER, *(["decomposePar", "reconstructPar", "mpirun"]
+                                      if ranks > 1 else [])]
+    return [name for name in needed if shutil.which(name) is None]
 
 
 class TfmBackend:
@@ -84,9 +97,10 @@ class TfmBackend:
             raise ConfigError(str(err)) from None
         if n < 2 * settings.n_modes + 1:
             raise ConfigError(
-                f"box_length = {case.box_length:g} with cell_size = {settings.cell_size:g} gives "
-                f"{n} cells per side; {settings.n_modes} spectral modes need >= "
-                f"{2 * settings.n_modes + 1}")
+                f"tfm.n_modes = {settings.n_modes} is too many for box_length = "
+                f"{case.box_length:g} with cell_size = {settings.cell_size:g} ({n} cells per "
+                f"side): it must be at most {(n - 1) // 2} (n_modes modes need "
+                "2 n_modes + 1 cells per side)")
 
     def ranks(self, case: RunCase, settings: Any, threads: int) -> int:
         """MPI ranks for ``threads``: at most one per two z layers of the grid."""
@@ -114,7 +128,7 @@ class TfmBackend:
         ``T0`` (the GTSH ``(4/3 eta + lambda)/phi`` and ``kappa/(1.5 phi)``, times 1.3 for the
         cells denser or more dilute than the mean; they fall as ``sqrt(T)``, so the count is an
         upper bound)."""
-        from hcsflow import gtsh
+        from hcsflow.kinetic import gtsh
 
         h = settings.cell_size
         cells = (case.box_length / h) ** 3
@@ -170,15 +184,10 @@ class TfmBackend:
             except TfmError as err:
                 raise SolverFailed(f"KT-TFM run failed: {err}") from err
             return
-        import shutil
-
-        from hcsflow.backends.tfm.case import SOLVER
         from hcsflow.backends.tfm.runner import run_tfm
 
         ranks = self.ranks(case, settings, threads)
-        needed = ["blockMesh", SOLVER, *(["decomposePar", "reconstructPar", "mpirun"]
-                                          if ranks > 1 else [])]
-        missing = [name for name in needed if shutil.which(name) is None]
+        missing = openfoam_missing(ranks)
         if missing:
             raise SolverFailed(f"KT-TFM with tfm.solver = openfoam needs OpenFOAM v1912 "
                                f"(Debian package openfoam): {', '.join(missing)} not on PATH; "

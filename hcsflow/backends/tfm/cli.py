@@ -12,7 +12,7 @@ from typing import Any
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from hcsflow.backends.tfm.study import benchmark
-    from hcsflow.config import ConfigError
+    from hcsflow.schema import ConfigError
 
     if min(args.np) < 1:
         raise ConfigError(f"--np = {args.np} is not allowed: every rank count must be >= 1")

@@ -10,7 +10,7 @@ Closures (``constant/``)
 ------------------------
 * Mean drag: ``Beetstra`` (v1912 codes ``K = 0.75 CdRe mu_f/d^2 phi`` with
   ``CdRe = 24 (1-phi) [F0 + F1(Re)]``, i.e. ``K = 18 mu_f phi (1-phi) F(phi, Re)/d^2``, the
-  same ``beta`` as :func:`hcsflow.theory.beetstra_beta`; :func:`beta_si`);
+  same ``beta`` as :func:`hcsflow.kinetic.hcst.beetstra_beta`; :func:`beta_si`);
   ``swarmCorrection none``.
 * Kinetic theory with the Theta equation solved (``equilibrium off``), radial distribution
   ``CarnahanStarling`` (``g0 = 1/(1-phi) + 3 phi/(2(1-phi)^2) + phi^2/(2(1-phi)^3)``, identical
@@ -44,7 +44,7 @@ v1912 has no time-varying ``Sp``), :func:`thermal_drag_schedule`:
     B'(t*) [per t*] = 36 R0/(rho* Re_T0) + [36 K/rho* + A_c0 (3 a2/16)] <sqrt(y_HCSt)>_segment
 
 where ``<sqrt(y_HCSt)>`` is the exact mean of ``sqrt(T/T0)`` of the GTSH HCSt closed form
-(:func:`hcsflow.theory.temperature_ratio`) over the segment and ``A_c0 = (8/sqrt(pi)) phi chi
+(:func:`hcsflow.kinetic.hcst.temperature_ratio`) over the segment and ``A_c0 = (8/sqrt(pi)) phi chi
 (1 - e^2)`` is OpenFOAM's collisional coefficient (:func:`openfoam_collision_coefficient`), so
 the second term also restores the Sonine factor. What is left (documented limitation, measured
 by the tests): the ``sqrt(Theta)`` dependence enters on the *theory's* trajectory, not on the
@@ -81,17 +81,17 @@ def openfoam_collision_coefficient(phi: float, restitution: float) -> float:
     """OpenFOAM's collisional cooling ``A_c0 = (8/sqrt(pi)) phi g0 (1 - e^2)`` (no Sonine
     factor): ``dy/dt* = -A_c0 y^(3/2)`` from ``gammaCoeff = 12 (1-e^2) phi^2 rho_s g0
     sqrt(Theta)/(d sqrt(pi))``."""
-    from hcsflow import theory
+    from hcsflow.kinetic import hcst
 
-    return float(8.0 / math.sqrt(math.pi) * phi * theory.chi(phi) * (1.0 - restitution**2))
+    return float(8.0 / math.sqrt(math.pi) * phi * hcst.chi(phi) * (1.0 - restitution**2))
 
 
 def openfoam_drag_rate(phi: float, re_t0: float, rho_star: float) -> float:
     """OpenFOAM's drag damping of Theta per ``t*``: ``3 beta/(1.5 phi rho_s)`` at zero slip,
     ``= 36 (1-phi) F(phi, 0)/(rho* Re_T0)`` (per unit ``t*``)."""
-    from hcsflow import theory
+    from hcsflow.kinetic import hcst
 
-    return float(36.0 * (1.0 - phi) * theory.beetstra_drag(phi, 0.0) / (rho_star * re_t0))
+    return float(36.0 * (1.0 - phi) * hcst.beetstra_drag(phi, 0.0) / (rho_star * re_t0))
 
 
 def thermal_drag_schedule(case: RunCase, settings: TfmSettings) -> list[ScheduleSegment]:
@@ -103,13 +103,13 @@ def thermal_drag_schedule(case: RunCase, settings: TfmSettings) -> list[Schedule
     ``int sqrt(y) dt* = int 2 du/(u (A + B u)) = (2/A) [ln(u/(A + B u))]_{u(t0)}^{u(t1)}``.
     The last segment runs to ``t_end``.
     """
-    from hcsflow import theory
+    from hcsflow.kinetic import hcst
 
-    coef = theory.hcst_coefficients(case.phi, case.restitution, case.re_t0, case.rho_star,
+    coef = hcst.hcst_coefficients(case.phi, case.restitution, case.re_t0, case.rho_star,
                                     settings.k_form, settings.eps_m)  # type: ignore[arg-type]
-    k = float(theory.k_coefficient(case.phi, settings.k_form))  # type: ignore[arg-type]
+    k = float(hcst.k_coefficient(case.phi, settings.k_form))  # type: ignore[arg-type]
     a_c0 = openfoam_collision_coefficient(case.phi, case.restitution)
-    sonine = 3.0 * float(theory.a2(case.restitution)) / 16.0
+    sonine = 3.0 * float(hcst.a2(case.restitution)) / 16.0
     inertial = 36.0 * k / case.rho_star + a_c0 * sonine
     ab = coef.A / coef.B
 
@@ -149,6 +149,6 @@ def solver_units(case: RunCase, settings: TfmSettings):  # -> hcsflow.units.Solv
 def beta_si(case: RunCase, settings: TfmSettings) -> float:
     """OpenFOAM's Beetstra ``K`` at ``phi`` and zero slip, ``kg m^-3 s^-1``:
     ``18 mu_f phi (1-phi) F(phi, 0)/d^2``."""
-    from hcsflow import theory
+    from hcsflow.kinetic import hcst
 
-    return float(theory.beetstra_beta(case.phi, 0.0, settings.gas_viscosity, settings.diameter))
+    return float(hcst.beetstra_beta(case.phi, 0.0, settings.gas_viscosity, settings.diameter))

@@ -14,7 +14,7 @@ built-in GTSH solver, :mod:`hcsflow.backends.tfm.gtsh`, records them as it runs)
 In the run file (:mod:`hcsflow.output`) ``T_ratio = <Theta>/Theta0`` (``Theta0`` its initial
 value, without the resolved energy: attribute ``T_ratio_includes_resolved = 0``) and
 ``T_total_ratio = (<Theta> + T_resolved)/T0`` is recorded beside it, with ``T_theory`` the GTSH
-HCSt closed form (:func:`hcsflow.theory.temperature_ratio`) and the attributes of
+HCSt closed form (:func:`hcsflow.kinetic.hcst.temperature_ratio`) and the attributes of
 :func:`run_attrs`.
 """
 
@@ -236,9 +236,9 @@ def assemble_run_dataset(diag: Mapping[str, NDArray[np.float64]], spectra: Any, 
 
 def _theory_curve(t: NDArray[np.float64], case: RunCase, settings: TfmSettings
                   ) -> NDArray[np.float64]:
-    from hcsflow import theory
+    from hcsflow.kinetic import hcst
 
-    return np.asarray(theory.temperature_ratio(t, case.phi, case.restitution, case.re_t0,
+    return np.asarray(hcst.temperature_ratio(t, case.phi, case.restitution, case.re_t0,
                                                case.rho_star, settings.k_form,  # type: ignore
                                                settings.eps_m), dtype=float)
 

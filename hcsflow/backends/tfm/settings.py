@@ -17,7 +17,7 @@ initial-state file. :class:`TfmError` is what a failed or diverged OpenFOAM run 
 
 from __future__ import annotations
 
-from hcsflow.config import ConfigError
+from hcsflow.schema import ConfigError
 from hcsflow.settings import SchemaSettings, settings_type
 
 INITIAL_KINDS = ("particles", "uniform")

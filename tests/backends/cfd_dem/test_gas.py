@@ -1,4 +1,4 @@
-"""CFD-DEM gas (``gas``): the compiled drag laws against hcsflow.theory, the thermal drag of a
+"""CFD-DEM gas (``gas``): the compiled drag laws against hcsflow.kinetic.hcst, the thermal drag of a
 uniform motion and of a Maxwellian, and the momentum balance of one coupling step."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hcsflow import theory
 from hcsflow.backends.cfd_dem.gas import PeriodicGas
+from hcsflow.kinetic import hcst
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -15,10 +15,11 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 @pytest.mark.parametrize("phi", [0.05, 0.2, 0.45])
 @pytest.mark.parametrize("re", [0.0, 1e-3, 0.7, 20.0])
 def test_compiled_beetstra_matches_theory(phi, re):
-    """The gas kernel's scalar Beetstra law is the same law as hcsflow.theory's (round-off)."""
+    """The gas kernel's scalar Beetstra law is the same law as hcsflow.kinetic.hcst's
+    (round-off)."""
     from hcsflow.backends.cfd_dem.gas import _beetstra
 
-    assert _beetstra(phi, re) == pytest.approx(theory.beetstra_drag(phi, re), rel=1e-12)
+    assert _beetstra(phi, re) == pytest.approx(hcst.beetstra_drag(phi, re), rel=1e-12)
 
 
 @pytest.mark.parametrize("phi", [0.05, 0.2, 0.45])
@@ -28,7 +29,7 @@ def test_compiled_r_diss_matches_theory(phi, re_t, k_form):
     from hcsflow.backends.cfd_dem.gas import _r_diss
 
     assert _r_diss(phi, re_t, k_form == "mfix_exa", np.log(0.02)) == pytest.approx(
-        theory.r_diss(phi, re_t, k_form=k_form, eps_m=0.02), rel=1e-12)
+        hcst.r_diss(phi, re_t, k_form=k_form, eps_m=0.02), rel=1e-12)
 
 
 def _initial_cloud():
@@ -68,7 +69,7 @@ def test_thermal_drag_dissipates_a_maxwellian_at_r_diss(re_t):
         f = np.empty_like(v)
         gas.couple(x, v, f)
         rate[mode] = -np.sum(f * v) / (3.0 * np.pi * mu_f * np.sum(v * v))
-    r_diss = theory.r_diss(phi, re_t)
+    r_diss = hcst.r_diss(phi, re_t)
     assert rate["wylie"] == pytest.approx(r_diss, rel=0.05)
     assert rate["none"] < 0.9 * r_diss
 
@@ -121,7 +122,7 @@ def test_steady_slip_follows_the_drag_law_with_the_buoyancy_term(gradient):
     """A fixed array under a mean pressure gradient G: with the pressure-gradient force, each
     sphere carries V_p G itself (buoyancy), so its drag is the rest of its share of the
     mixture's load, 3 pi mu_f d (1-phi) F(phi, Re) u = G V_p (1-phi)/phi, Re = (1-phi) rho_f
-    d u/mu_f (F: Beetstra, hcsflow.theory); without the force the drag carries all of it,
+    d u/mu_f (F: Beetstra, hcsflow.kinetic.hcst); without the force the drag carries all of it,
     G V_p/phi. Steady state to round-off, F from the independent implementation in theory:
     relative 1e-9. The second G reaches Re ~ 1, where F depends on the slip."""
     v_p = np.pi / 6.0
@@ -129,7 +130,7 @@ def test_steady_slip_follows_the_drag_law_with_the_buoyancy_term(gradient):
         u, gas, phi, force = _lattice_suspension(pressure_force, gradient)
         eps = 1.0 - phi
         re = eps * gas.rho_f * u / gas.mu_f
-        drag = 3.0 * np.pi * gas.mu_f * eps * theory.beetstra_drag(phi, re) * u
+        drag = 3.0 * np.pi * gas.mu_f * eps * hcst.beetstra_drag(phi, re) * u
         share = gradient * v_p / phi  # the mixture's load per sphere
         expected = share * eps if load else share
         assert drag == pytest.approx(expected, rel=1e-9)

@@ -2,7 +2,8 @@
 solver errors, two MPI ranks, the command line's refusals and the snapshots.
 
 The gas-solid HCS runs replicates of the paper's case (L* 8, t* 20): four in the default suite;
-the 24 with the thermal drag are marked slow.
+the 24 with the thermal drag are marked slow, and two of a larger box to t* 10 with the thermal
+drag, against the GTSH HCSt, are in the default suite.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hcsflow import theory
+from hcsflow.kinetic import hcst
 from hcsflow.output import read_run
 from tests.markers import needs_liggghts, needs_mpi
 
@@ -39,7 +40,7 @@ def test_granular_hcs_follows_haff(tmp_path):
     out, _ = _run(tmp_path, "granular", "--phi", 0.2, "--restitution", 0.9, "--box-length", 12,
                   "--t-end", 20, "--seed", 1, "--granular")
     ds = read_run(out)
-    haff = theory.haff_temperature_ratio(ds.t_star.values, 0.2, 0.9)
+    haff = hcst.haff_temperature_ratio(ds.t_star.values, 0.2, 0.9)
     ratio = ds.T_ratio.values / haff
     assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
     assert ds.attrs["granular"] == 1
@@ -95,8 +96,8 @@ def gas_solid_run(gas_solid_runs):
 
 def _mean_drag_hcst(t, phi, e, re_t0, rho_star=1000.0):
     """HCSt with the CFD-DEM's own closure: thermal drag = mean drag (1-phi) F(phi, 0), no K."""
-    a = theory.haff_coefficient(phi, e)
-    b = 36.0 * (1.0 - phi) * theory.beetstra_drag(phi, 0.0) / (rho_star * re_t0)
+    a = hcst.haff_coefficient(phi, e)
+    b = 36.0 * (1.0 - phi) * hcst.beetstra_drag(phi, 0.0) / (rho_star * re_t0)
     return (1.0 + (1.0 + a / b) * np.expm1(0.5 * b * t)) ** -2
 
 
@@ -118,6 +119,32 @@ def test_gas_solid_hcs_follows_its_own_drag_closure(gas_solid_runs):
     assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
 
 
+@needs_liggghts
+def test_short_gas_solid_hcs_with_thermal_drag_follows_gtsh(tmp_path):
+    """In the default suite: the CFD-DEM with the thermal drag against the GTSH HCSt closed form
+    (the kinetic theory's cooling, not the CFD-DEM's own closure), two replicates of a larger
+    box (phi 0.2, e 0.9, Re_T0 5, L* 16, 1564 spheres) to t* 10, within the slow test's 10%.
+    Measured: the mean +8.1% at most (at t* 10; the replicates +8.8% and +7.5%), of which the
+    soft contacts' excess over Haff's law is most (docs/cfd_dem.md); P1/P2 stays below 0.48, so
+    no vortex has formed."""
+    outs = []
+    procs = []
+    for k in range(2):
+        out = tmp_path / f"td{k}.nc"
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "hcsflow", "run", "cfd-dem", "--phi", "0.2", "--restitution",
+             "0.9", "--re-t0", "5", "--box-length", "16", "--t-end", "10", "--seed", "11",
+             "--replicate", str(k), "--thermal-drag", "wylie", "--out", str(out)],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+        outs.append(out)
+    for proc in procs:
+        log = proc.communicate(timeout=900)[0]
+        assert proc.returncode == 0, log[-3000:]
+    t, temp = _replicate_mean([read_run(o) for o in outs])
+    ratio = temp / hcst.temperature_ratio(t, 0.2, 0.9, 5.0)
+    assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
+
+
 @pytest.mark.slow
 @needs_liggghts
 def test_gas_solid_hcs_with_thermal_drag_within_10_percent_of_gtsh(thermal_drag_runs):
@@ -129,7 +156,7 @@ def test_gas_solid_hcs_with_thermal_drag_within_10_percent_of_gtsh(thermal_drag_
     of the excess is 0.7 +- 1.2 points.
     """
     t, temp = _replicate_mean(thermal_drag_runs)
-    ref = theory.temperature_ratio(t, 0.2, 0.9, 5.0)
+    ref = hcst.temperature_ratio(t, 0.2, 0.9, 5.0)
     ratio = temp / ref
     assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
     assert thermal_drag_runs[0].attrs["settings.thermal_drag"] == "wylie"

@@ -78,16 +78,31 @@ def test_head_on_inelastic_collision():
 
 
 def test_lubrication_pair_force():
+    """The squeeze-film force between two equal spheres approaching along their line of
+    centres, against Jeffrey & Onishi (1984, J. Fluid Mech. 139, 261; Kim & Karrila 1991,
+    sec. 9.3): ``F_1 = -6 pi mu a (X11 U_1 + X12 U_2)`` with ``X11 = -X12 = 1/(4 xi) + O(ln xi)``,
+    ``xi = h/a``, i.e. ``|F| = 6 pi mu a V a/(4h)`` for a closing speed ``V``. The code adds the
+    singular part beyond what the lattice resolves (cut-off ``h_c``), so the coefficient of
+    ``1/h`` between two gaps is the printed 1/4; the pair forces are equal and opposite and
+    along the line of centres; nothing acts beyond ``h_c``."""
     box = np.array([100.0, 100.0, 100.0])
     a, mu, h_c, eps = 4.0, 0.05, 0.5, 0.01
-    pos = np.array([[10.0, 10.0, 10.0], [18.2, 10.0, 10.0]])  # gap 0.2
-    vel = np.array([[0.01, 0.0, 0.0], [-0.01, 0.0, 0.0]])
-    force = contacts.lubrication_forces(pos, vel, a, mu, h_c, eps, box)
-    # F_1 = -(3 pi mu a^2/2)(1/h - 1/h_c)(v_12 . n) n, n = (x_1 - x_2)/r = -e_x, v_12.n = -0.02
-    expected = -1.5 * math.pi * mu * a * a * (1 / 0.2 - 1 / 0.5) * (-0.02) * -1.0
-    assert force[0, 0] == pytest.approx(expected, rel=1e-12)
-    assert force[1, 0] == pytest.approx(-expected, rel=1e-12)
-    assert np.abs(force[:, 1:]).max() == 0.0
+    closing = 0.02
+    vel = np.array([[0.5 * closing, 0.0, 0.0], [-0.5 * closing, 0.0, 0.0]])
+
+    def force(gap):
+        pos = np.array([[10.0, 10.0, 10.0], [10.0 + 2 * a + gap, 10.0, 10.0]])
+        return contacts.lubrication_forces(pos, vel, a, mu, h_c, eps, box)
+
+    f1, f2 = force(0.05), force(0.2)
+    coefficient = (f1[0, 0] - f2[0, 0]) / (1 / 0.05 - 1 / 0.2) / (6 * math.pi * mu * a * a
+                                                                 * closing)
+    assert -coefficient == pytest.approx(0.25, rel=1e-12)  # repulsive: sphere 0 pushed to -x
+    np.testing.assert_allclose(f1[1], -f1[0], rtol=0, atol=1e-18)
+    assert np.abs(f1[:, 1:]).max() == 0.0
+    assert np.abs(force(0.6)).max() == 0.0
+    # below eps the gap is held at eps: the force stays finite
+    assert force(0.001)[0, 0] == pytest.approx(force(eps)[0, 0], rel=1e-12)
 
 
 def test_refill_and_covering_follow_the_sphere():

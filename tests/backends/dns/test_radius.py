@@ -1,5 +1,6 @@
-"""Runs at the hydrodynamic radius (``radius``): the committed calibration table, recomputed at
-one resolution, and a tiny real run that records its radii."""
+"""Runs at the hydrodynamic radius (``radius``): the committed calibration table checked against
+Zick & Homsy's drag in a dense array (where it was not fitted), and a tiny real run that records
+its radii."""
 
 from __future__ import annotations
 
@@ -8,19 +9,34 @@ import pytest
 from hcsflow.backends.dns import radius
 
 
-def test_calibration_recomputes_the_committed_entry():
-    # Resolution 4 (a 12^3 cell, 8 sub-grid positions, ~3 drag runs each: a few seconds). The
-    # calibration is deterministic (CPU, float64, fixed positions), so the recomputed radii
-    # equal the table's to round-off of the converged drag (tolerance 1e-6 relative: the
-    # drag runs stop at a 1e-5 change per chunk, but stop at the same step every time).
-    entry = radius._table()["4"]
-    fresh = radius.calibrate_input_radius(4)
-    for key in ("input_radius", "hydrodynamic_radius", "hydrodynamic_radius_at_half_d"):
-        assert fresh[key] == pytest.approx(entry[key], rel=1e-6), key
-    # a_h/a_input of the sphere of input radius d/2, and the calibrated radius hits d/2
-    assert fresh["hydrodynamic_radius_at_half_d"] / 0.5 == pytest.approx(
-        entry["hydrodynamic_radius_at_half_d"] / 0.5, rel=1e-6)
-    assert abs(fresh["hydrodynamic_radius"] / 0.5 - 1.0) <= radius.CALIBRATION_TOL
+def test_calibrated_radius_gives_zick_homsy_drag_in_a_dense_array():
+    """The committed calibration (against Hasimoto's dilute series in a cell of 3 d) checked
+    where it was not fitted: spheres of the table's input radius at 10 nodes per d in a simple
+    cubic array of 16 nodes (phi 0.128 with the hydrodynamic radius d/2), the drag averaged over
+    the calibration's 8 sub-grid positions, normalised with a_h = d/2, against Zick & Homsy's
+    Table 2 (1982; typed in tests/backends/dns/test_validate.py, interpolated between 0.125 and
+    0.216). Measured: 0.1% below it; an input radius of d/2 instead reads 2.1% above, so the
+    test can tell a calibrated table from an uncalibrated one (tolerance 0.7%)."""
+    import math
+
+    from hcsflow.backends.dns.stokes import fixed_sphere_drag, zick_homsy_k
+
+    res, n = 10, 16
+    phi = (math.pi / 6.0) * (res / n) ** 3
+
+    def mean_k(input_radius: float) -> float:
+        ks = []
+        for offset in radius.POSITIONS:
+            run = fixed_sphere_drag(n, input_radius, 1.0 / 6.0, 3.0 / 16.0, "float64", "cpu",
+                                    1e-5, 40000, offset=tuple(offset))
+            ks.append(run["force"] / (6.0 * math.pi * run["mu"] * 0.5 * res
+                                      * run["superficial_velocity"]))
+        return sum(ks) / len(ks)
+
+    reference = zick_homsy_k(phi)
+    calibrated = mean_k(radius._table()[str(res)]["input_radius"] * res)
+    assert calibrated == pytest.approx(reference, rel=7e-3)
+    assert abs(mean_k(0.5 * res) / reference - 1.0) > 0.015
 
 
 def test_table_reaches_half_d_at_every_resolution():
@@ -67,7 +83,7 @@ def test_config_check_names_a_resolution_without_calibration():
     from hcsflow.backends.dns.backend import BACKEND
     from hcsflow.backends.dns.settings import DNSSettings
     from hcsflow.case import RunCase
-    from hcsflow.config import ConfigError
+    from hcsflow.schema import ConfigError
 
     case = RunCase(0.2, 0.9, 5.0, 4.0, 10.0)
     assert DNSSettings().resolution == 10 and DNSSettings().radius_calibration == "hydrodynamic"

@@ -79,6 +79,24 @@ def test_cli_run_and_bench(tmp_path, python, repo):
     assert record["mlups"] > 0 and record["size"] == 16
 
 
+def test_short_hcs_follows_hcst():
+    """In the default suite: the DNS cooling against the HCSt closed form (Haff's collisional
+    cooling with a2 and the Wylie, Koch & Ladd thermal drag, a theory the DNS does not use):
+    phi 0.2, e 0.9, Re_T0 5, L* 6 (83 spheres, 8 nodes per d) to t* 5, replicates 0 and 1 of
+    seed 11. Measured: the replicates within -4.3% and +5.3% of it, their mean within 2.4%
+    (T falls to 0.35 by t* 5); tolerance 7% on the mean."""
+    from hcsflow.backends.dns.hcs import run_hcs
+    from hcsflow.kinetic import hcst
+
+    runs = [run_hcs(phi=0.2, restitution=0.9, re_t0=5.0, box_length=6.0, t_end=5.0, seed=11,
+                    replicate=k, resolution=8, log=lambda line: None) for k in range(2)]
+    t = runs[0]["t_star"].values
+    mean = np.mean([ds["T_ratio"].values for ds in runs], axis=0)
+    reference = hcst.temperature_ratio(t, 0.2, 0.9, 5.0, 1000.0)
+    assert reference[-1] < 0.5
+    assert np.abs(mean / reference - 1).max() < 0.07
+
+
 @pytest.mark.slow
 def test_hcs_follows_hcst(tmp_path):
     """The paper's gas-solid HCS case: replicate-mean T(t) within 15% of the HCSt closed form.
@@ -87,8 +105,8 @@ def test_hcs_follows_hcst(tmp_path):
     every t*, peaked at +14.4%, +15.8%, +6.5% at 9f67e00; the mean at +10.5%), so the target
     is applied to the mean of three, as for CFD-DEM. About 5 minutes on 2 cores.
     """
-    from hcsflow import theory
     from hcsflow.backends.dns.hcs import run_hcs
+    from hcsflow.kinetic import hcst
 
     runs = [run_hcs(phi=0.2, restitution=0.9, re_t0=5.0, box_length=8.0, t_end=20.0, seed=11,
                     replicate=k, resolution=8) for k in range(3)]
@@ -96,12 +114,12 @@ def test_hcs_follows_hcst(tmp_path):
     for ds in runs:
         np.testing.assert_array_equal(ds["t_star"].values, t)
     mean = np.mean([ds["T_ratio"].values for ds in runs], axis=0)
-    hcst = theory.temperature_ratio(t, 0.2, 0.9, 5.0, 1000.0)
+    t_hcst = hcst.temperature_ratio(t, 0.2, 0.9, 5.0, 1000.0)
     for k, ds in enumerate(runs):  # printed with -s, for the docs
-        dev = ds["T_ratio"].values / hcst - 1
+        dev = ds["T_ratio"].values / t_hcst - 1
         print(f"replicate {k}: largest T/T_HCSt - 1 = {dev[np.abs(dev).argmax()]:+.4f} at t* = "
               f"{t[np.abs(dev).argmax()]:g}, at t* = 20: {dev[-1]:+.4f}; drift removed "
               f"{ds.attrs['drift_removed_fluid_max']:.2e} (fluid), momentum error "
               f"{float(ds['momentum_error'].max()):.2e}")
-    print(f"mean of 3: largest deviation {np.abs(mean / hcst - 1).max():.4f}")
-    assert np.abs(mean / hcst - 1).max() < 0.15
+    print(f"mean of 3: largest deviation {np.abs(mean / t_hcst - 1).max():.4f}")
+    assert np.abs(mean / t_hcst - 1).max() < 0.15

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from scipy.integrate import quad, solve_ivp
 
-from hcsflow import theory
 from hcsflow.backends.tfm.closures import (
     openfoam_collision_coefficient,
     thermal_drag_schedule,
 )
 from hcsflow.backends.tfm.settings import TfmSettings
+from hcsflow.kinetic import hcst
 
 PHI, E, RE = 0.2, 0.9, 5.0
 
@@ -22,20 +22,20 @@ def test_schedule_segment_means_are_exact_averages_of_sqrt_y(hcs_case):
     settings = TfmSettings()
     segments = thermal_drag_schedule(hcs_case, settings)
     assert segments[0].t_start == 0.0 and segments[-1].t_stop == hcs_case.t_end
-    coef = theory.hcst_coefficients(PHI, E, RE)
-    k = float(theory.k_coefficient(PHI))
+    coef = hcst.hcst_coefficients(PHI, E, RE)
+    k = float(hcst.k_coefficient(PHI))
     inertial = 36.0 * k / 1000.0 + openfoam_collision_coefficient(PHI, E) * 3.0 * float(
-    theory.a2(E)) / 16.0
+    hcst.a2(E)) / 16.0
     for seg in segments[::5]:
-        mean, _ = quad(lambda t: math.sqrt(theory.temperature_ratio(t, PHI, E, RE)),
+        mean, _ = quad(lambda t: math.sqrt(hcst.temperature_ratio(t, PHI, E, RE)),
                        seg.t_start, seg.t_stop, epsabs=1e-14, epsrel=1e-12)
         mean /= seg.t_stop - seg.t_start
         # closed-form integral against adaptive quadrature: both at round-off level
         assert seg.rate == pytest.approx(coef.B + inertial * mean, rel=1e-10)
     # every segment spans at most the requested change of sqrt(y) (1%)
     for seg in segments[:-1]:
-        ratio = math.sqrt(theory.temperature_ratio(seg.t_start, PHI, E, RE)
-                          / theory.temperature_ratio(seg.t_stop, PHI, E, RE))
+        ratio = math.sqrt(hcst.temperature_ratio(seg.t_start, PHI, E, RE)
+                          / hcst.temperature_ratio(seg.t_stop, PHI, E, RE))
         assert ratio == pytest.approx(1.0 + settings.schedule_tolerance, rel=1e-9)
 
 
@@ -56,7 +56,7 @@ def test_corrected_openfoam_uniform_model_follows_gtsh_closed_form(hcs_case):
 
     sol = solve_ivp(rhs, (0.0, 20.0), [1.0], t_eval=[5.0, 10.0, 20.0], rtol=1e-11, atol=1e-13,
                     max_step=0.01)
-    exact = theory.temperature_ratio(sol.t, PHI, E, RE)
+    exact = hcst.temperature_ratio(sol.t, PHI, E, RE)
     np.testing.assert_allclose(sol.y[0], exact, rtol=2e-4)
 
 
@@ -107,6 +107,6 @@ def test_sp_in_openfoams_theta_equation_follows_gtsh_closed_form(hcs_case):
         theta = sol.y[0, -1]
         t_star.extend(sol.t / t_unit)
         y.extend(sol.y[0] / sqrt_t0**2)
-    exact = theory.temperature_ratio(np.array(t_star), phi, e, hcs_case.re_t0, hcs_case.rho_star)
+    exact = hcst.temperature_ratio(np.array(t_star), phi, e, hcs_case.re_t0, hcs_case.rho_star)
     assert t_star[-1] == pytest.approx(hcs_case.t_end, rel=1e-12)
     np.testing.assert_allclose(y, exact, rtol=settings.schedule_tolerance**2 / 4, atol=0)

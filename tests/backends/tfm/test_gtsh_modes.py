@@ -1,7 +1,7 @@
 """GTSH solver against its own linear stability theory: a small-amplitude shear mode and a
 small-amplitude density (clustering) mode, each seeded at the box's first wavenumber on the
 uniform HCSt (:mod:`hcsflow.backends.tfm.gtsh.modes`), grow or decay at the rate of
-:func:`hcsflow.linear_stability.integrate_mode` from the same seed, within 10% (the issue's
+:func:`hcsflow.kinetic.linear_stability.integrate_mode` from the same seed, within 10% (the issue's
 target). Measured (cells of 1 d, t* in [0, 2] and [2, 10]): shear 1.5% and 1.8% (decaying,
 phi 0.3, L* 12), 0.4% (L* 24); density 1.7% and 2.3% (decaying, phi 0.2, e 0.9, L* 12), 0.9% and
 0.9% (growing, phi 0.3, e 0.8, L* 24), 1.3% and 1.9% (growing, phi 0.2, e 0.5, Re_T0 30, to t* 5).

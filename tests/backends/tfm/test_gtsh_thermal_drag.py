@@ -1,7 +1,8 @@
 """GTSH solver: the thermal drag is local. In a non-uniform state (the filtered particle state),
 the damping of granular energy that a step applies in every cell equals GTSH's
 ``2 gamma/m = 36 R_diss(phi, Re_T)/(rho* Re_T0)`` with that cell's own ``phi`` and
-``Re_T = Re_T0 sqrt(Theta)`` (:func:`hcsflow.theory.r_diss`, written independently of the closures
+``Re_T = Re_T0 sqrt(Theta)`` (:func:`hcsflow.kinetic.hcst.r_diss`, written independently of the
+closures
 module), and the terms of the step's energy budget add up to the change of ``(3/2) phi Theta``.
 """
 
@@ -10,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hcsflow import theory
 from hcsflow.backends.tfm.fields import load_initial_fields
 from hcsflow.backends.tfm.gtsh.energy import TERMS
 from hcsflow.backends.tfm.gtsh.run import model_constants, numerics
@@ -18,6 +18,7 @@ from hcsflow.backends.tfm.gtsh.state import initial_state
 from hcsflow.backends.tfm.gtsh.stepping import Stepper
 from hcsflow.backends.tfm.settings import TfmSettings
 from hcsflow.case import RunCase
+from hcsflow.kinetic import hcst
 
 
 @pytest.mark.parametrize("k_form", ["mfix_exa", "mfix"])
@@ -33,11 +34,11 @@ def test_thermal_damping_is_r_diss_of_each_cell(k_form):
     assert np.ptp(state.phi) / case.phi > 0.3 and np.ptp(state.theta) > 0.1
 
     rate = -info.budget["thermal_drag"] / (1.5 * new.phi * new.theta)
-    expected = 36.0 * theory.r_diss(state.phi, case.re_t0 * np.sqrt(state.theta), k_form,
+    expected = 36.0 * hcst.r_diss(state.phi, case.re_t0 * np.sqrt(state.theta), k_form,
                                     settings.eps_m) / (case.rho_star * case.re_t0)
     np.testing.assert_allclose(rate, expected, rtol=1e-12)
     # and not a uniform correction: the cells' rates spread around the rate at the mean phi
-    at_mean = 36.0 * theory.r_diss(case.phi, case.re_t0, k_form) / (case.rho_star * case.re_t0)
+    at_mean = 36.0 * hcst.r_diss(case.phi, case.re_t0, k_form) / (case.rho_star * case.re_t0)
     assert np.ptp(rate) / at_mean > 0.1  # measured 0.043 to 0.095 around 0.061
 
     # the budget is what the step applied: its terms add up to the change of (3/2) phi Theta

@@ -12,7 +12,6 @@ import shutil
 import numpy as np
 import pytest
 
-from hcsflow import theory
 from hcsflow.backends.tfm.case import SOLVER, _time_dirs, write_case
 from hcsflow.backends.tfm.closures import solver_units
 from hcsflow.backends.tfm.diagnostics import Snapshot, check_snapshot
@@ -20,6 +19,7 @@ from hcsflow.backends.tfm.fields import load_initial_fields
 from hcsflow.backends.tfm.runner import _run_utility, default_case_dir, run_solver, run_tfm
 from hcsflow.backends.tfm.settings import TfmError, TfmSettings
 from hcsflow.case import RunCase
+from hcsflow.kinetic import hcst
 from tests.markers import needs_mpi, needs_openfoam
 
 PHI, E, RE = 0.2, 0.9, 5.0
@@ -36,7 +36,7 @@ def test_uniform_run_follows_gtsh_hcst_and_the_uncorrected_does_not(tmp_path):
     settings = TfmSettings(n_modes=2)
     out = run_tfm(case, settings, tmp_path / "u.nc", initial="uniform", progress=None)
     ds = read_run(out)
-    exact = theory.temperature_ratio(ds["t_star"].values, PHI, E, RE)
+    exact = hcst.temperature_ratio(ds["t_star"].values, PHI, E, RE)
     # acceptance target: within 2% of the closed form (measured +0.12% at t* = 5, from the
     # first-order implicit time step dt* = 0.02)
     np.testing.assert_allclose(ds["T_ratio"].values, exact, rtol=0.02)
@@ -156,6 +156,6 @@ def test_uniform_hcst_to_t20_within_two_percent(tmp_path, hcs_case):
     ds = read_run(run_tfm(hcs_case, TfmSettings(), tmp_path / "u.nc", initial="uniform",
                           progress=None))
     for t in (5.0, 10.0, 20.0):
-        exact = theory.temperature_ratio(t, PHI, E, RE)
+        exact = hcst.temperature_ratio(t, PHI, E, RE)
         # acceptance target 2% (measured +0.12%, +0.14%, +0.15%)
         assert ds["T_ratio"].sel(t_star=t) == pytest.approx(exact, rel=0.02)

@@ -1,24 +1,27 @@
-"""The GTSH closures of every cell, from :mod:`hcsflow.gtsh` (the only module that reads it).
+"""The GTSH closures of every cell, from :mod:`hcsflow.kinetic.gtsh` (the only module that reads
+it).
 
 For each cell, with its own solids fraction ``phi`` and granular temperature ``Theta`` (units
 ``d``, ``rho_s``, ``T0``) and the slip ``w = u_g - u_s`` interpolated to the cell centre (the mean
 of the two faces of each component, :func:`hcsflow.backends.tfm.gtsh.operators.cell_velocity`):
 
-* the GTSH coefficients ``hcsflow.gtsh.gtsh_coefficients(phi, Theta, e, rho*, Re_T0, eps_m,
+* the GTSH coefficients ``hcsflow.kinetic.gtsh.gtsh_coefficients(phi, Theta, e, rho*, Re_T0, eps_m,
   k_form_code, |w|^2)`` (the slip enters through the neighbour-effect heating; 0 when the
-  neighbour effect is off), in the order of :data:`hcsflow.gtsh.COEFFICIENTS` (pressure, shear
+  neighbour effect is off), in the order of :data:`hcsflow.kinetic.gtsh.COEFFICIENTS` (pressure,
+  shear
   and bulk viscosity, conductivity, Dufour-like coefficient, cooling rate ``zeta_0`` and its
   ``div u`` part ``zeta_U``, thermal-drag rate ``2 gamma/m`` with the local
   ``Re_T = Re_T0 sqrt(Theta)``);
-* the mean drag coefficient ``beta = hcsflow.gtsh.mean_drag_beta(phi, |w|, rho*, Re_T0)``
+* the mean drag coefficient ``beta = hcsflow.kinetic.gtsh.mean_drag_beta(phi, |w|, rho*, Re_T0)``
   (Beetstra; drag per unit volume on the solids ``beta (u_g - u_s)``);
-* the neighbour-effect source ``hcsflow.gtsh.neighbour_source(phi, Theta, |w|^2, rho*,
+* the neighbour-effect source ``hcsflow.kinetic.gtsh.neighbour_source(phi, Theta, |w|^2, rho*,
   Re_T0)`` (Koch & Sangani; zero when ``neighbour_effect`` is off);
 * the squared sound speed of the solids ``c^2 = dp/dphi|_Theta + (2/3) (p/phi)^2/Theta`` (the
   adiabatic speed of a granular gas, ``dp/dphi`` by a one-sided difference of ``p``), used only by
   the time-step limit.
 
-The loop over cells is numba-compiled and calls the compiled closures of :mod:`hcsflow.gtsh`.
+The loop over cells is numba-compiled and calls the compiled closures of
+:mod:`hcsflow.kinetic.gtsh`.
 """
 
 from __future__ import annotations
@@ -30,8 +33,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from hcsflow import gtsh
 from hcsflow.backends.tfm.gtsh.operators import cell_velocity
+from hcsflow.kinetic import gtsh
 
 Array = NDArray[np.float64]
 
@@ -40,13 +43,13 @@ _DPHI = 1e-6
 
 
 def coefficient_names() -> tuple[str, ...]:
-    """:data:`hcsflow.gtsh.COEFFICIENTS`."""
+    """:data:`hcsflow.kinetic.gtsh.COEFFICIENTS`."""
     return tuple(gtsh.COEFFICIENTS)
 
 
 def k_form_code(k_form: str) -> int:
     """The code of a ``K(phi)`` form for the compiled closures
-    (:data:`hcsflow.gtsh.K_FORM_CODES`)."""
+    (:data:`hcsflow.kinetic.gtsh.K_FORM_CODES`)."""
     return gtsh.K_FORM_CODES[k_form]
 
 

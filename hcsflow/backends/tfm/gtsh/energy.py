@@ -1,7 +1,8 @@
 """The granular-energy update of the GTSH solver, term by term.
 
 Units ``d``, ``rho_s``, ``T0`` (``Theta`` per unit mass, velocities in ``sqrt(T0)``, time in
-``t*``). The balance (the granular energy equation of :mod:`hcsflow.gtsh`, per unit volume)::
+``t*``). The balance (the granular energy equation of :mod:`hcsflow.kinetic.gtsh`, per unit
+volume)::
 
     (3/2) [d(phi Theta)/dt + div(phi u_s Theta)]
         = -(p + (3/2) phi Theta zeta_U) div u_s + tau : grad u_s - div q
@@ -59,7 +60,7 @@ def update(theta: Array, phi_old: Array, phi_new: Array, u_s: Array, flux_s: Arr
     ``theta``, ``phi_old``: the old cell fields; ``phi_new`` after the continuity step;
     ``u_s`` the new solids face velocities and ``flux_s`` the solids volume fluxes of the
     continuity step; ``coefficients`` the cell closures of the old state (keys of
-    :data:`hcsflow.gtsh.COEFFICIENTS` and ``neighbour_source``).
+    :data:`hcsflow.kinetic.gtsh.COEFFICIENTS` and ``neighbour_source``).
     """
     n = theta.shape[0]
     shape3 = (3, n, n, n)

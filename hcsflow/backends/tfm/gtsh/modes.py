@@ -1,4 +1,4 @@
-"""Seeded linear modes of the GTSH solver, measured against :mod:`hcsflow.linear_stability`.
+"""Seeded linear modes of the GTSH solver, measured against :mod:`hcsflow.kinetic.linear_stability`.
 
 A mode of wavenumber ``k = 2 pi/L*`` along ``x`` (the box's first mode) is seeded at small
 amplitude on the uniform HCSt at ``t* = 0`` and the solver is advanced to a list of times; at
@@ -7,14 +7,14 @@ each one the mode's physical Fourier amplitude is projected out of the cell (or 
 * ``transverse`` (shear, vortex): ``u_s,y = A sin(k x)`` (faces of ``y`` sit at the cell
   centres in ``x``), gas at rest; amplitude ``velocity`` of ``u_s,y``;
 * ``longitudinal`` (clustering): the dominant eigenvector of the longitudinal matrix
-  (:func:`hcsflow.linear_stability.longitudinal_seed`): ``phi = phi0 + A cos(k x)``,
+  (:func:`hcsflow.kinetic.linear_stability.longitudinal_seed`): ``phi = phi0 + A cos(k x)``,
   ``Theta = 1 + dtheta cos(k x)``, ``u_s,x = w sin(k x)`` on the ``x`` faces (at
   ``x + h/2``), gas ``u_g,x = -phi0 u_s,x/(1 - phi0)``; amplitudes ``solids_fraction``,
   ``temperature``, ``velocity``. A density-only seed would also excite the two sound modes,
   whose oscillation hides the rate of the clustering mode.
 
 :func:`measure_mode` returns the solver's amplitudes beside those of
-:func:`hcsflow.linear_stability.integrate_mode` integrated from the same seed, and the mean
+:func:`hcsflow.kinetic.linear_stability.integrate_mode` integrated from the same seed, and the mean
 rates ``ln(A(t2)/A(t1))/(t2 - t1)`` of both.
 """
 
@@ -56,9 +56,9 @@ class ModeMeasurement:
 def seeded_state(mode: str, case: RunCase, settings: TfmSettings, amplitude: float):
     """The uniform HCSt with one seeded mode (module docstring); returns the
     :class:`.state.FlowState` and the physical amplitudes of the seed (the ``initial`` of
-    :func:`hcsflow.linear_stability.integrate_mode`)."""
-    from hcsflow import gtsh, linear_stability
+    :func:`hcsflow.kinetic.linear_stability.integrate_mode`)."""
     from hcsflow.backends.tfm.gtsh.state import FlowState
+    from hcsflow.kinetic import gtsh, linear_stability
 
     n = n_cells_per_side(case.box_length, settings.cell_size)
     h = case.box_length / n
@@ -95,9 +95,9 @@ def measure_mode(mode: str, case: RunCase, settings: TfmSettings, times: Sequenc
                  amplitude: float = 1e-4) -> ModeMeasurement:
     """Seed ``mode`` (amplitude of ``u_s,y`` or of ``dphi``), run the GTSH solver to each of
     ``times`` (``t*``, increasing, the first 0) and integrate the linear theory alike."""
-    from hcsflow import gtsh, linear_stability
     from hcsflow.backends.tfm.gtsh.run import advance_to, model_constants, numerics
     from hcsflow.backends.tfm.gtsh.stepping import Stepper
+    from hcsflow.kinetic import gtsh, linear_stability
 
     state, seed = seeded_state(mode, case, settings, amplitude)
     n = state.n

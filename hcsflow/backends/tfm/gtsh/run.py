@@ -64,9 +64,9 @@ NUMERICS_ATTRS: dict[str, str] = {
         "max_diffusion_number h^2/nu_max); rejected steps (phi or Theta out of range) halved"),
     "drift_removal": "mean solids and gas velocity subtracted every drift_interval",
     "gas_stress": "mu_g (grad u_g + grad u_g^T - (2/3) div u_g I) (MFiX's)",
-    "kinetic_theory": ("GTSH (Garzo, Tenneti, Subramaniam & Hrenya 2012), hcsflow.gtsh; every "
-                       "coefficient and gas-solid term with each cell's own phi and Theta"),
-    "drag_model": "Beetstra (hcsflow.gtsh.mean_drag_beta), slip of the previous step",
+    "kinetic_theory": ("GTSH (Garzo, Tenneti, Subramaniam & Hrenya 2012), hcsflow.kinetic.gtsh; "
+                       "every coefficient and gas-solid term with each cell's own phi and Theta"),
+    "drag_model": "Beetstra (hcsflow.kinetic.gtsh.mean_drag_beta), slip of the previous step",
     "thermal_drag_model": "2 gamma/m from R_diss(phi, Re_T0 sqrt(Theta)) per cell",
 }
 

@@ -10,7 +10,8 @@ Units ``d``, ``rho_s``, ``T0``: gas density ``rho_g = 1/rho*``, gas viscosity
     tau_s = eta (grad u_s + grad u_s^T) + (lambda - 2 eta/3) (div u_s) I,
     tau_g = mu_g (grad u_g + grad u_g^T - (2/3) (div u_g) I)   (MFiX's gas stress),
 
-and the granular energy equation of :mod:`.energy`: the balance equations of :mod:`hcsflow.gtsh`;
+and the granular energy equation of :mod:`.energy`: the balance equations of
+:mod:`hcsflow.kinetic.gtsh`;
 ``p``, ``eta``, ``lambda`` and ``beta`` are the GTSH closures of each cell (:mod:`.closures`).
 
 One step ``n -> n+1`` of size ``dt`` (:meth:`Stepper.step`; first-order, semi-implicit as
