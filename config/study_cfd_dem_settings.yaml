@@ -1,0 +1,24 @@
+# Issue: why does the CFD-DEM cluster later than the paper's MFiX-DEM? One setting changed at a
+# time from the default, at the paper's CFD-DEM point (phi 0.1, e 0.9, Re_T0 5), L* 36, the
+# paper's 10 replicates, to t* 500 (the window that decides, t* 200-500, and the paper's
+# crossing times 255-493). Shell edges and the replicate rule are re-judged from the default
+# study's run files (scripts/study_cfd_dem_settings.py).
+seed: 2026
+theory: {phi: [0.1], restitution: [0.9], re_t0: [5]}
+studies:
+  - {name: s26_default, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5, box_length: [36],
+     replicates: 10, t_end: 500}
+  - {name: s26_cell3, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5, box_length: [36],
+     replicates: 10, t_end: 500, settings: {cell_size: 3.0}}
+  - {name: s26_cell4, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5, box_length: [36],
+     replicates: 10, t_end: 500, settings: {cell_size: 4.0}}
+  - {name: s26_coll20, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5, box_length: [36],
+     replicates: 10, t_end: 500, settings: {coll_fraction: 20.0}}
+  - {name: s26_substeps40, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [36], replicates: 10, t_end: 500, settings: {dem_substeps: 40}}
+  - {name: s26_no_pressure_force, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [36], replicates: 10, t_end: 500, settings: {pressure_force: false}}
+figures:
+  fig1: {re_t0: 5, restitution: [0.9]}
+  fig2: {phi: [0.1], restitution: [0.9]}
+  fig3: {phi: 0.1, restitution: 0.9, re_t0: 5}

@@ -1,0 +1,123 @@
+"""Which CFD-DEM setting moves the clustering at the paper's CFD-DEM point? One table, one row a
+setting, from the run files of ``config/study_cfd_dem_settings.yaml`` (phi 0.1, e 0.9,
+Re_T0 5, L* 36, 10 replicates to t* 500, one setting changed at a time from the default).
+
+Per row: the replicate-mean ``R1/R2`` (ratio of the replicate means, the paper's CFD-DEM
+statistic) at t* 200, 300 and 500 and the time it first reaches 1; the replicate-mean ``t*_vv``
+(mean of the replicates' own onsets) with its standard error; the number of replicates whose own
+``R1/R2`` reaches 1 by t* 200 ("single crossings", the paper's "at least one replicate"); and
+the fraction clustered by t* 200, 300 and 500 (Kaplan-Meier of the replicates' onsets, the
+fraction rule of :mod:`hcsflow.criteria.survival`) with its 90% percentile bootstrap interval
+over replicates (seeded). Two more rows re-judge the default's runs: with the floor shell
+edges, and with the mean of the replicates' ratios instead of the ratio of their means. The
+paper's MFiX-DEM crosses at t* 255 (L* 36); 28/493, 32/323, 40/443 at the other sizes.
+
+Usage: ``python scripts/study_cfd_dem_settings.py RESULTS_DIR [--out FILE.md]`` after
+``snakemake --cores 2 --configfile config/study_cfd_dem_settings.yaml`` (the workflow resumes
+after an interruption; each study is about 18 core-minutes by ``hcsflow estimate``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hcsflow.criteria import CriteriaOptions, assess
+from hcsflow.criteria.series import first_crossing, mean_series, replicate_series
+from hcsflow.criteria.survival import Onsets, fraction_at
+from hcsflow.output import open_runs, run_paths
+
+#: Study name -> what differs from the default.
+SETTINGS: dict[str, str] = {
+    "s26_default": "default (cells of 2 d, trilinear kernel, coll_fraction 10, 20 substeps, "
+                   "pressure force)",
+    "s26_cell3": "gas cells of 3 d",
+    "s26_cell4": "gas cells of 4 d",
+    "s26_no_pressure_force": "no pressure-gradient force",
+    "s26_coll20": "stiffer contacts: coll_fraction 20",
+    "s26_substeps40": "40 DEM substeps per coupling step",
+}
+TIMES = (200.0, 300.0, 500.0)
+PAPER_CROSSING_L36 = 255.0
+
+
+def _fraction_interval(onsets: Onsets, t: float, samples: int = 2000, seed: int = 0
+                       ) -> tuple[float, float, float]:
+    """F(t) and its 90% percentile bootstrap interval over replicates."""
+    f = float(fraction_at(onsets, [t])[0])
+    rng = np.random.default_rng(seed)
+    n = onsets.time.size
+    picks = rng.integers(0, n, size=(samples, n))
+    boot = [float(fraction_at(Onsets(onsets.time[p], onsets.end[p]), [t])[0]) for p in picks]
+    lo, hi = np.quantile(boot, [0.05, 0.95], method="inverted_cdf")
+    return f, float(lo), float(hi)
+
+
+def row(runs: list, label: str, spectrum: str = "sum", mean_of_ratios: bool = False) -> str:
+    """One row of the table (module doc) for the runs of one setting."""
+    t_end = min(float(r["t_star"].values[-1]) for r in runs)
+    result = assess(runs, t_end=t_end, spectrum=spectrum, replicate_rule="mean")
+    crit = CriteriaOptions(t_end=t_end, spectrum=spectrum)
+    if mean_of_ratios:
+        series = [replicate_series(r, crit) for r in runs]
+        t = series[0].t
+        ratio = np.mean([s.ratios()["c"] for s in series], axis=0)
+    else:
+        ms = mean_series(runs, crit)
+        t, ratio = ms.t, ms.ratios()["c"]
+    at = [float(np.interp(x, t, ratio)) for x in TIMES if x <= t_end]
+    cross = first_crossing(t, ratio)
+    reps = result.replicates
+    tvv = reps["t_vv"].to_numpy(dtype=float)
+    tvv = tvv[np.isfinite(tvv)]
+    tvv_text = (f"{tvv.mean():.0f} +- {tvv.std(ddof=1) / math.sqrt(tvv.size):.0f}"
+                if tvv.size > 1 else "-")
+    single = int(((reps["t_c"] <= 200.0) & np.isfinite(reps["t_c"])).sum())
+    onsets = Onsets(reps["t_c"].to_numpy(dtype=float), reps["t_last"].to_numpy(dtype=float))
+    fractions = []
+    for x in TIMES:
+        if x <= t_end:
+            f, lo, hi = _fraction_interval(onsets, x)
+            fractions.append(f"{f:.1f} [{lo:.1f}, {hi:.1f}]")
+    cross_text = f"{cross:.0f}" if np.isfinite(cross) else f"> {t_end:g}"
+    return (f"| {label} | {len(runs)} | " + " / ".join(f"{a:.2f}" for a in at) + f" | "
+            f"{cross_text} | {tvv_text} | {single} | " + " / ".join(fractions) + " |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results", type=Path, help="the study's results/ directory")
+    parser.add_argument("--out", type=Path, help="write the Markdown table here too")
+    args = parser.parse_args(argv)
+    lines = [
+        "| setting | replicates | mean R1/R2 at t* 200 / 300 / 500 | mean crosses 1 at t* | "
+        "mean t*_vv | replicates crossing by t* 200 | fraction clustered by t* 200 / 300 / 500 "
+        "[90% bootstrap] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for study, label in SETTINGS.items():
+        directory = args.results / "runs" / "cfd_dem" / study
+        if not directory.is_dir():
+            lines.append(f"| {label} | not run | | | | | |")
+            continue
+        runs = open_runs(run_paths([directory])[0])
+        lines.append(row(runs, label))
+        if study == "s26_default":
+            lines.append(row(runs, "default, floor shell edges", spectrum="floor"))
+            lines.append(row(runs, "default, mean of the replicates' ratios",
+                             mean_of_ratios=True))
+    lines.append(f"\nThe paper's MFiX-DEM: the replicate mean crosses 1 at t* "
+                 f"{PAPER_CROSSING_L36:g} at L* 36.")
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        args.out.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
