@@ -481,6 +481,23 @@ properties:
           in the gas; false leaves the pressure on the gas only.
         type: boolean
         default: true
+      kernel:
+        description: >
+          The particle-gas kernel (deposition of the solids and of the drag reaction, and the
+          gas velocity and pressure gradient a particle sees): "trilinear" (cloud-in-cell over
+          the 8 nearest cell centres, the family of Garg et al. 2012 that MFiX-DEM uses: its
+          width is the cell), or "gaussian" (the trilinear kernel followed by a Gaussian filter
+          of full width at half maximum kernel_width, applied to the cell fields in Fourier
+          space: a width in d that does not change when the grid is refined; Sun & Xiao 2015,
+          Capecelatro & Desjardins 2013). Not with thermal_drag "wylie".
+        type: string
+        enum: [trilinear, gaussian]
+        default: trilinear
+      kernel_width:
+        description: Full width at half maximum of the Gaussian kernel in d (kernel "gaussian"); its standard deviation is kernel_width / (2 sqrt(2 ln 2)) = 0.4247 kernel_width.
+        type: number
+        exclusiveMinimum: 0
+        default: 3.0
       phi_max:
         description: Largest local solids fraction fed to the drag law (caps the Beetstra correlation in dense spots).
         type: number

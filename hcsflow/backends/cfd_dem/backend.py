@@ -72,6 +72,10 @@ class CfdDemBackend:
         if case.box_length <= 2.0:
             raise ConfigError(f"box_length = {case.box_length:g} is too small for CFD-DEM: "
                               "must be > 2")
+        if settings.kernel == "gaussian" and settings.thermal_drag != "none":
+            raise ConfigError(f"cfd_dem.kernel = 'gaussian' does not work with "
+                              f"cfd_dem.thermal_drag = {settings.thermal_drag!r}: choose "
+                              "kernel 'trilinear' or thermal_drag 'none'")
         if not getattr(case, "granular", False):
             check_drag_step(case.phi, case.restitution, case.re_t0, case.rho_star,
                             settings.as_dict())

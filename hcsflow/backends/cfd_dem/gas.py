@@ -55,6 +55,20 @@ coupling step ``dt`` (= ``dt_cfd``):
    force (``pressure_force=False``) such modes are damped less.
 
 Steps 3-5 leave the mean of ``j`` unchanged, so they conserve gas momentum exactly.
+
+Kernel (``kernel``): ``"trilinear"`` is the above (width: the cell). ``"gaussian"`` composes it
+with a Gaussian filter ``G`` of standard deviation ``sigma = kernel_width/(2 sqrt(2 ln 2))``
+(``kernel_width`` its full width at half maximum, in ``d``), applied to cell fields in Fourier
+space, ``f^(k) exp(-k^2 sigma^2/2)`` (Sun & Xiao's 2015 diffusion-based coarse graining, whose
+kernel is a Gaussian; Capecelatro & Desjardins 2013 use one too). The particle-to-cell kernel is
+``K_ic = sum_c' w_ic' G_c'c``: a field is deposited with the trilinear weights and then
+filtered (``phi``, the solids flux, ``B``, ``S`` and the reactions), and a particle sees the
+filtered field interpolated with the same weights (the gas velocity before and after the
+implicit update, the pressure gradient). ``G`` is symmetric and keeps the sum of a field
+(``exp(0) = 1``), so deposit and interpolation are adjoint, every particle's weights still sum
+to 1 and momentum is conserved to round-off as before; when the cells are much smaller than
+``sigma`` the kernel is the Gaussian whatever the grid. The thermal drag (2b) needs each
+particle's own share of its kernel and is not available with it.
 """
 
 from __future__ import annotations
@@ -92,6 +106,10 @@ MAXWELL_SPEED_RATIO = 8.0 * math.sqrt(2.0 / math.pi) / 3.0
 
 #: Thermal-drag closures of :class:`PeriodicGas` (``cfd_dem.thermal_drag``).
 THERMAL_DRAG = ("none", "wylie")
+#: Particle-gas kernels of :class:`PeriodicGas` (``cfd_dem.kernel``).
+KERNELS = ("trilinear", "gaussian")
+#: Standard deviation of a Gaussian over its full width at half maximum, 1/(2 sqrt(2 ln 2)).
+SIGMA_PER_FWHM = 1.0 / (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
 @numba.njit(cache=True, inline="always")
@@ -306,14 +324,17 @@ class PeriodicGas:
     ``thermal_drag`` is ``"none"`` (the paper's CFD-DEM: mean drag only) or ``"wylie"`` (step
     2b of the module doc, with ``K(phi)`` of ``k_form`` and the lubrication cut-off ``eps_m``).
     ``pressure_force`` switches step 6 on (the default); ``mean_pressure_gradient`` is ``G``,
-    an imposed mean ``-grad p`` (force per volume, (3,); zero in the HCS).
+    an imposed mean ``-grad p`` (force per volume, (3,); zero in the HCS). ``kernel`` is
+    ``"trilinear"`` or ``"gaussian"`` of full width at half maximum ``kernel_width`` (``d``;
+    module doc).
     """
 
     def __init__(self, box_length: float, n_cells: int, rho_f: float, mu_f: float, dt: float,
                  advection: bool = True, phi_max: float = 0.64, thermal_drag: str = "none",
                  k_form: str = "mfix_exa", eps_m: float = hcst.DEFAULT_EPS_M,
                  pressure_force: bool = True,
-                 mean_pressure_gradient: np.ndarray | None = None) -> None:
+                 mean_pressure_gradient: np.ndarray | None = None, kernel: str = "trilinear",
+                 kernel_width: float = 3.0) -> None:
         if n_cells < 2:
             raise ValueError(f"n_cells = {n_cells} is out of range: must be >= 2")
         if thermal_drag not in THERMAL_DRAG:
@@ -324,6 +345,16 @@ class PeriodicGas:
                              f"{hcst.K_FORMS}")
         if not 0.0 < eps_m < 1.0:
             raise ValueError(f"eps_m = {eps_m!r} is out of range: must be in (0, 1)")
+        if kernel not in KERNELS:
+            raise ValueError(f"kernel = {kernel!r} is not allowed: must be one of {KERNELS}")
+        if not (math.isfinite(kernel_width) and kernel_width > 0.0):
+            raise ValueError(f"kernel_width = {kernel_width!r} is out of range: must be > 0")
+        if kernel == "gaussian" and thermal_drag != "none":
+            raise ValueError("kernel = 'gaussian' does not work with thermal_drag = "
+                             f"{thermal_drag!r} (it needs each particle's own share of its "
+                             "kernel): use kernel 'trilinear'")
+        self.kernel = kernel
+        self.kernel_width = float(kernel_width)
         self.thermal_drag = thermal_drag
         self.k_form = k_form
         self.eps_m = float(eps_m)
@@ -347,6 +378,8 @@ class PeriodicGas:
         self._k2 = k2
         self._inv_k2 = np.where(k2 > 0.0, 1.0 / np.where(k2 > 0.0, k2, 1.0), 0.0)
         self._diffuse = 1.0 / (1.0 + self.nu * self.dt * k2)
+        sigma = SIGMA_PER_FWHM * self.kernel_width
+        self._gauss = np.exp(-0.5 * sigma * sigma * k2) if kernel == "gaussian" else None
         self._inv_h = 1.0 / self.h
         self._idx: np.ndarray | None = None
         self._w = np.empty((0, 8))
@@ -412,6 +445,7 @@ class PeriodicGas:
         if allreduce is not None:
             allreduce(phi_flat)
             allreduce(flux_flat)
+        self._filter(self.phi[None], self.flux)
         peak = float(phi_flat.max())
         if peak >= 0.95:
             raise FloatingPointError(
@@ -422,8 +456,12 @@ class PeriodicGas:
         u_old = j_flat / eps
         b_c = self._b_c
         s_c = self._s_c
+        grad_p = self.grad_p.reshape(3, n3)
+        if self._gauss is not None:  # what a particle sees: the filtered fields
+            seen = self._filtered(np.concatenate([u_old, grad_p]))
+            u_old, grad_p = seen[:3], seen[3:]
         _drag_coefficients(idx, w, vw, phi_flat, u_old, self.mu_f, self.rho_f, self.phi_max,
-                           gamma, b_c, s_c, self.pressure_force, self.grad_p.reshape(3, n3),
+                           gamma, b_c, s_c, self.pressure_force, grad_p,
                            self.mean_pressure_gradient, self._f_p)
         source = s_c
         if self.thermal_drag == "wylie":
@@ -435,6 +473,10 @@ class PeriodicGas:
         if allreduce is not None:
             allreduce(b_c)
             allreduce(s_c)
+        if self._gauss is not None:  # the drag coefficients and sources, spread by the kernel
+            spread = self._filtered(np.concatenate([b_c[None], s_c]))
+            b_c, s_c = spread[0], spread[1:]
+            source = s_c
         if self.thermal_drag == "wylie":
             source = s_c - self._x_c
         if self._driven:  # the imposed mean gradient acts on every cell's gas
@@ -442,13 +484,35 @@ class PeriodicGas:
         mass_c = self.rho_f * self.cell_volume
         j_new = (j_flat + self.dt * source / mass_c) / (1.0 + self.dt * b_c / (mass_c * eps))
         u_new = j_new / eps
-        _particle_force(idx, w, vw, u_new, gamma, force)
+        _particle_force(idx, w, vw, u_new if self._gauss is None else self._filtered(u_new),
+                        gamma, force)
         if self.thermal_drag == "wylie":
             force += self._f_th
         if self.pressure_force:
             force += self._f_p
         j_flat[...] = j_new
         self._transport()
+
+    def _filtered(self, fields: np.ndarray) -> np.ndarray:
+        """Cell fields (m, n^3) through the Gaussian filter, as a new (m, n^3) array."""
+        n = self.n
+        cube = fields.reshape(fields.shape[0], n, n, n)
+        out = np.fft.irfftn(np.fft.rfftn(cube, axes=(1, 2, 3)) * self._gauss, s=(n, n, n),
+                            axes=(1, 2, 3))
+        return out.reshape(fields.shape[0], n**3)
+
+    def _filter(self, *fields: np.ndarray) -> None:
+        """Filter the given (m, n, n, n) cell fields in place (nothing with the trilinear
+        kernel)."""
+        if self._gauss is None:
+            return
+        stacked = np.concatenate([f.reshape(f.shape[0], -1) for f in fields])
+        out = self._filtered(stacked)
+        start = 0
+        for f in fields:
+            m = f.shape[0]
+            f.reshape(m, -1)[...] = out[start:start + m]
+            start += m
 
     def _transport(self) -> None:
         """Advection, viscous diffusion and the projection (all conserve the mean of ``j``)."""

@@ -75,13 +75,17 @@ def test_thermal_drag_dissipates_a_maxwellian_at_r_diss(re_t):
 
 
 @pytest.mark.parametrize("pressure_force", [True, False])
-@pytest.mark.parametrize("thermal_drag", ["none", "wylie"])
-def test_gas_coupling_conserves_momentum_exactly(thermal_drag, pressure_force):
+@pytest.mark.parametrize(("thermal_drag", "kernel"), [("none", "trilinear"),
+                                                      ("wylie", "trilinear"),
+                                                      ("none", "gaussian")])
+def test_gas_coupling_conserves_momentum_exactly(thermal_drag, kernel, pressure_force):
     """A gas coupling step: sum of particle force impulses (drag, thermal drag and the
-    pressure-gradient force of the previous projection) = -(gas momentum change), 1e-13."""
+    pressure-gradient force of the previous projection) = -(gas momentum change), 1e-13, with
+    either kernel (the Gaussian's deposit and interpolation are adjoint)."""
     rng = np.random.default_rng(3)
-    gas = PeriodicGas(6.0, 3, 1e-3, 2e-4, 0.02, thermal_drag=thermal_drag,
-                      pressure_force=pressure_force)
+    gas = PeriodicGas(6.0, 3 if kernel == "trilinear" else 6, 1e-3, 2e-4, 0.02,
+                      thermal_drag=thermal_drag, pressure_force=pressure_force,
+                      kernel=kernel, kernel_width=2.0)
     gas.j[...] = rng.normal(0, 0.05, gas.j.shape)
     x = rng.uniform(-1, 7, (80, 3))
     v = rng.normal(0, 1, (80, 3))
@@ -139,3 +143,50 @@ def test_steady_slip_follows_the_drag_law_with_the_buoyancy_term(gradient):
         np.testing.assert_allclose(total, expected + (v_p * gradient if load else 0.0),
                                    rtol=1e-9)
         assert np.allclose(force[:, 1:], 0.0, atol=1e-12 * abs(total).max())
+
+
+def _one_particle_phi(h: float, kernel: str, width: float = 3.0, box: float = 12.0):
+    """One sphere at rest at the box centre (off the cell centres): the solids fraction field
+    it deposits and the solids fraction it sees, after one coupling step."""
+    n = int(round(box / h))
+    gas = PeriodicGas(box, n, 1e-3, 2e-4, 0.02, kernel=kernel, kernel_width=width)
+    x = np.array([[0.5 * box + 0.13, 0.5 * box - 0.21, 0.5 * box + 0.07]])
+    gas.couple(x, np.zeros((1, 3)), np.empty((1, 3)))
+    return gas, x[0]
+
+
+@pytest.mark.parametrize("h", [0.5, 1.0])
+def test_gaussian_kernel_has_its_stated_width_whatever_the_grid(h):
+    """The deposit of one sphere with the Gaussian kernel of FWHM 3 d: per axis, its variance
+    about the sphere is sigma^2 (sigma = FWHM/(2 sqrt(2 ln 2)) = 1.274 d, the filter's) plus
+    the trilinear weights' own a(1-a) h^2 (a the sphere's offset from a cell centre, in cells),
+    and it holds the sphere's volume: the kernel's width is set in d, the cell adds only its
+    trilinear part (relative 1e-3 on cells of 1 and 0.5 d; the tails wrap round the box of
+    12 d at 1e-5). The trilinear kernel's variance is a(1-a) h^2 alone; on cells of 0.5 d it
+    piles one sphere into a cell at phi 1.9 and the gas refuses it."""
+    sigma = 3.0 / (2.0 * np.sqrt(2.0 * np.log(2.0)))
+    if h < 1.0:
+        with pytest.raises(FloatingPointError, match="raise cell_size"):
+            _one_particle_phi(h, "trilinear")
+    for kernel, filter_var in (("gaussian", sigma**2), ("trilinear", 0.0))[:2 if h >= 1 else 1]:
+        gas, x = _one_particle_phi(h, kernel)
+        phi = gas.phi
+        assert phi.sum() * gas.cell_volume == pytest.approx(np.pi / 6.0, rel=1e-12)
+        centres = (np.arange(gas.n) + 0.5) * gas.h
+        for axis in range(3):
+            profile = phi.sum(axis=tuple(a for a in range(3) if a != axis))
+            d = centres - x[axis]
+            mean = np.sum(profile * d) / profile.sum()
+            var = np.sum(profile * (d - mean) ** 2) / profile.sum()
+            offset = x[axis] / gas.h - 0.5
+            a = offset - np.floor(offset)
+            assert abs(mean) < 1e-3 * h
+            assert var == pytest.approx(filter_var + a * (1 - a) * gas.h**2, rel=1e-3), (
+                kernel, axis)
+
+
+def test_gaussian_kernel_refuses_the_thermal_drag():
+    with pytest.raises(ValueError, match="thermal_drag"):
+        PeriodicGas(6.0, 6, 1e-3, 2e-4, 0.02, kernel="gaussian", thermal_drag="wylie")
+    with pytest.raises(ValueError, match="kernel = 'cubic'"):
+        PeriodicGas(6.0, 6, 1e-3, 2e-4, 0.02, kernel="cubic")

@@ -179,6 +179,22 @@ def test_gas_solid_momentum_conserved_per_coupling_step(runs, request):
 
 
 @needs_liggghts
+def test_gaussian_kernel_on_fine_cells_conserves_momentum_and_records_itself(tmp_path):
+    """A real coupled run with the Gaussian kernel (FWHM 3 d) on cells of 1 d, finer than the
+    trilinear kernel allows at this phi: particles plus gas conserve momentum per coupling step
+    to round-off, and the run file names the kernel."""
+    out, _ = _run(tmp_path, "gauss", "--phi", 0.2, "--restitution", 0.9, "--re-t0", 5,
+                  "--box-length", 8, "--t-end", 1, "--seed", 11, "--kernel", "gaussian",
+                  "--kernel-width", 3, "--cell-size", 1, "--momentum-log", "--drift-interval",
+                  1000)
+    run = read_run(out)
+    assert run.attrs["settings.kernel"] == "gaussian" and run.attrs["gas_cells"] == 8
+    assert "Gaussian of FWHM 3 d" in run.attrs["gas_model"]
+    assert run["momentum_error_per_step"].values.max() < 1e-10
+    assert run.T_ratio.values[-1] < 1.0
+
+
+@needs_liggghts
 def test_run_file_records_parameters(gas_solid_run):
     from hcsflow.dem import dem_parameters
 
