@@ -18,6 +18,12 @@ studies:
      box_length: [36], replicates: 10, t_end: 500, settings: {dem_substeps: 40}}
   - {name: s26_no_pressure_force, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {pressure_force: false}}
+  - {name: s26_gauss3_cell2, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [36], replicates: 10, t_end: 500,
+     settings: {kernel: gaussian, kernel_width: 3.0, cell_size: 2.0}}
+  - {name: s26_gauss3_cell15, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [36], replicates: 10, t_end: 500,
+     settings: {kernel: gaussian, kernel_width: 3.0, cell_size: 1.5}}
 figures:
   fig1: {re_t0: 5, restitution: [0.9]}
   fig2: {phi: [0.1], restitution: [0.9]}
