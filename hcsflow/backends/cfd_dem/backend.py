@@ -142,9 +142,11 @@ class CfdDemBackend:
         supervise(spec, keep_work=keep_work)
 
     def register_cli(self, validate: Any, bench: Any) -> None:
+        from hcsflow.backends.cfd_dem import modes
         from hcsflow.backends.cfd_dem.validate import add_validate_parser
 
         add_validate_parser(validate)
+        modes.add_validate_parser(validate)
 
 
 BACKEND = CfdDemBackend()

@@ -129,9 +129,11 @@ class DnsBackend:
             ckpt.unlink()
 
     def register_cli(self, validate: Any, bench: Any) -> None:
+        from hcsflow.backends.dns import modes
         from hcsflow.backends.dns.cli import register_cli
 
         register_cli(validate, bench)
+        modes.add_validate_parser(validate)
 
 
 BACKEND = DnsBackend()
