@@ -21,9 +21,12 @@ studies:
   - {name: s26_gauss3_cell2, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500,
      settings: {kernel: gaussian, kernel_width: 3.0, cell_size: 2.0}}
-  - {name: s26_gauss3_cell15, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+  - {name: s26_cell15, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5, box_length: [36],
+     replicates: 10, t_end: 500, settings: {cell_size: 1.5}}
+  # the kernel closest to the resolved DNS in `hcsflow validate cfd-dem-modes` (docs/cfd_dem.md)
+  - {name: s26_gauss1_cell1, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500,
-     settings: {kernel: gaussian, kernel_width: 3.0, cell_size: 1.5}}
+     settings: {kernel: gaussian, kernel_width: 1.0, cell_size: 1.0}}
 figures:
   fig1: {re_t0: 5, restitution: [0.9]}
   fig2: {phi: [0.1], restitution: [0.9]}

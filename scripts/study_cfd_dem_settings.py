@@ -39,7 +39,8 @@ SETTINGS: dict[str, str] = {
     "s26_cell4": "gas cells of 4 d",
     "s26_no_pressure_force": "no pressure-gradient force",
     "s26_gauss3_cell2": "Gaussian kernel of FWHM 3 d, cells of 2 d",
-    "s26_gauss3_cell15": "Gaussian kernel of FWHM 3 d, cells of 1.5 d",
+    "s26_cell15": "gas cells of 1.5 d",
+    "s26_gauss1_cell1": "Gaussian kernel of FWHM 1 d, cells of 1 d",
     "s26_coll20": "stiffer contacts: coll_fraction 20",
     "s26_substeps40": "40 DEM substeps per coupling step",
 }

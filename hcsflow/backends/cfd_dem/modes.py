@@ -24,10 +24,10 @@ from hcsflow.backends.cfd_dem.gas import PeriodicGas, gas_properties, grid_cells
 from hcsflow.dem import dem_parameters
 from hcsflow.initial import initial_state_dataset
 
-#: Default conditions: the paper's CFD-DEM point's phi and a denser one, the box of the
-#: review's probe, wavelengths L*/1 and L*/3.
+#: Default conditions: the paper's CFD-DEM point's phi and a denser one, the box of
+#: hcsflow validate dns-modes (so that the two compare), wavelengths L*/1 and L*/3.
 PHIS = (0.1, 0.3)
-BOX_LENGTH = 24.0
+BOX_LENGTH = 12.0
 RE_T0, RHO_STAR = 5.0, 1000.0
 
 
