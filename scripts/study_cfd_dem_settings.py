@@ -60,19 +60,34 @@ def _fraction_interval(onsets: Onsets, t: float, samples: int = 2000, seed: int 
     return f, float(lo), float(hi)
 
 
+def _ratio_interval(series: list, t: float, mean_of_ratios: bool, samples: int = 2000,
+                    seed: int = 0) -> str:
+    """90% percentile bootstrap interval over replicates of the replicate-mean R1/R2 at ``t``
+    (the ratio of the means, or the mean of the ratios)."""
+    r1 = np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series])
+    r2 = np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series])
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, r1.size, size=(samples, r1.size))
+    boot = ((r1 / r2)[picks].mean(axis=1) if mean_of_ratios
+            else r1[picks].mean(axis=1) / r2[picks].mean(axis=1))
+    lo, hi = np.quantile(boot, [0.05, 0.95], method="inverted_cdf")
+    return f"[{lo:.2f}, {hi:.2f}]"
+
+
 def row(runs: list, label: str, spectrum: str = "sum", mean_of_ratios: bool = False) -> str:
     """One row of the table (module doc) for the runs of one setting."""
     t_end = min(float(r["t_star"].values[-1]) for r in runs)
     result = assess(runs, t_end=t_end, spectrum=spectrum, replicate_rule="mean")
     crit = CriteriaOptions(t_end=t_end, spectrum=spectrum)
+    series = [replicate_series(r, crit) for r in runs]
     if mean_of_ratios:
-        series = [replicate_series(r, crit) for r in runs]
         t = series[0].t
         ratio = np.mean([s.ratios()["c"] for s in series], axis=0)
     else:
         ms = mean_series(runs, crit)
         t, ratio = ms.t, ms.ratios()["c"]
-    at = [float(np.interp(x, t, ratio)) for x in TIMES if x <= t_end]
+    at = [f"{float(np.interp(x, t, ratio)):.2f} {_ratio_interval(series, x, mean_of_ratios)}"
+          for x in TIMES if x <= t_end]
     cross = first_crossing(t, ratio)
     reps = result.replicates
     tvv = reps["t_vv"].to_numpy(dtype=float)
@@ -86,8 +101,8 @@ def row(runs: list, label: str, spectrum: str = "sum", mean_of_ratios: bool = Fa
         if x <= t_end:
             f, lo, hi = _fraction_interval(onsets, x)
             fractions.append(f"{f:.1f} [{lo:.1f}, {hi:.1f}]")
-    cross_text = f"{cross:.0f}" if np.isfinite(cross) else f"> {t_end:g}"
-    return (f"| {label} | {len(runs)} | " + " / ".join(f"{a:.2f}" for a in at) + f" | "
+    cross_text = f"{cross:.0f}" if np.isfinite(cross) else f"> {t_end:.0f}"
+    return (f"| {label} | {len(runs)} | " + " / ".join(at) + f" | "
             f"{cross_text} | {tvv_text} | {single} | " + " / ".join(fractions) + " |")
 
 
@@ -97,17 +112,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, help="write the Markdown table here too")
     args = parser.parse_args(argv)
     lines = [
-        "| setting | replicates | mean R1/R2 at t* 200 / 300 / 500 | mean crosses 1 at t* | "
-        "mean t*_vv | replicates crossing by t* 200 | fraction clustered by t* 200 / 300 / 500 "
-        "[90% bootstrap] |",
+        "| setting | replicates | mean R1/R2 at t* 200 / 300 / 500 [90% bootstrap] | "
+        "mean crosses 1 at t* | mean t*_vv | replicates crossing by t* 200 | "
+        "fraction clustered by t* 200 / 300 / 500 [90% bootstrap] |",
         "|---|---|---|---|---|---|---|",
     ]
     for study, label in SETTINGS.items():
         directory = args.results / "runs" / "cfd_dem" / study
-        if not directory.is_dir():
+        try:
+            runs = open_runs(run_paths([directory])[0]) if directory.is_dir() else []
+        except FileNotFoundError:  # started, no run finished yet
+            runs = []
+        if not runs:
             lines.append(f"| {label} | not run | | | | | |")
             continue
-        runs = open_runs(run_paths([directory])[0])
         lines.append(row(runs, label))
         if study == "s26_default":
             lines.append(row(runs, "default, floor shell edges", spectrum="floor"))
