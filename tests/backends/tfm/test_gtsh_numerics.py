@@ -122,3 +122,29 @@ def test_initial_state_keeps_the_momentum_and_drift_removal_zeroes_it():
     assert np.abs(solids).max() < 1e-15 and np.abs(gas).max() < 1e-18
     with pytest.raises(ValueError, match="Theta > 0"):
         initial_state(InitialFields(phi, vel, np.zeros((N, N, N)), "test"))
+
+
+def test_solids_volume_is_conserved_to_round_off_through_a_clustering_run():
+    """The finite-volume solids balance conserves the total solids volume: the shared particle
+    state of phi 0.3, L* 12 filtered onto cells of 1 d (e 0.8, Re_T0 5: the default study's KT-TFM,
+    which clusters there) advanced to t* 30, through the filtered field's decay and the growth
+    after it (dphi_max from 0.12 down to a minimum near t* 13 and up again), with drift removal
+    and adaptive steps: sum(phi) h^3 equal to its start within 1e-12 relative at every output."""
+    from hcsflow.backends.tfm.fields import load_initial_fields
+    from hcsflow.backends.tfm.gtsh.run import advance_to, model_constants, numerics
+    from hcsflow.backends.tfm.gtsh.stepping import Stepper
+    from hcsflow.backends.tfm.settings import TfmSettings
+    from hcsflow.case import RunCase
+
+    case = RunCase(0.3, 0.8, 5.0, 12.0, 30.0, seed=2026)
+    settings = TfmSettings()
+    state = initial_state(load_initial_fields("particles", case, settings))
+    stepper = Stepper(state.n, model_constants(case, settings), numerics(case, settings))
+    total0 = float(state.phi.sum())
+    spreads = []
+    for t in (5.0, 15.0, 30.0):
+        state, _ = advance_to(state, stepper, t)
+        remove_drift(state, 1.0 / case.rho_star)
+        assert float(state.phi.sum()) == pytest.approx(total0, rel=1e-12), t
+        spreads.append(float((state.phi.max() - state.phi.min()) / case.phi))
+    assert spreads[2] > spreads[1]  # it has started to cluster, and the volume still holds
