@@ -6,6 +6,16 @@ target). Measured (cells of 1 d, t* in [0, 2] and [2, 10]): shear 1.5% and 1.8% 
 phi 0.3, L* 12), 0.4% (L* 24); density 1.7% and 2.3% (decaying, phi 0.2, e 0.9, L* 12), 0.9% and
 0.9% (growing, phi 0.3, e 0.8, L* 24), 1.3% and 1.9% (growing, phi 0.2, e 0.5, Re_T0 30, to t* 5).
 The residual is the grid's: the discrete Laplacian's ``k^2 (1 - (k h)^2/12)``.
+
+Late time (the regime of the t* 200 verdicts): the same modes seeded on the HCSt at t* 100 and
+followed to t* 200 at phi 0.2, e 0.9, Re_T0 5, where the thermal drag's ``gamma/m`` grows from
+0.15 to 0.75 of the collision frequency ``nu_eta`` (computed from the GTSH coefficients at the
+HCSt temperatures 6.4e-4 and 2.5e-5). Measured (cells of 1 d, windows 100-120, 120-200):
+shear (L* 12, decaying) 2.2% and 2.2%; density (L* 16, growing: the clustering mode) 0.6% and
+0.2%, its temperature and velocity parts within 0.7%; amplitudes within 0.7% throughout. This
+checks the solver's discretisation and time stepping against the linear equations in the
+drag-dominated regime; both use the closures of :mod:`hcsflow.kinetic.gtsh`, so it is not a
+check of the closures themselves (the tests of :mod:`tests.kinetic` are).
 """
 
 from __future__ import annotations
@@ -42,6 +52,29 @@ def test_seeded_mode_grows_at_the_linear_rate(mode, phi, restitution, re_t0, box
     assert np.sign(m.rates(main, 0.0, t_end)[0]) == sign
     for field in m.simulated:
         np.testing.assert_allclose(m.simulated[field], m.theory[field], rtol=0.07)
+
+
+LATE_CASES = [
+    # mode, L*, sign of the main rate (phi 0.2, e 0.9, Re_T0 5, t* 100 -> 200)
+    ("transverse", 12.0, -1),
+    ("longitudinal", 16.0, +1),
+]
+
+
+@pytest.mark.parametrize(("mode", "box_length", "sign"), LATE_CASES)
+def test_seeded_mode_follows_the_linear_theory_late_in_the_drag_dominated_regime(
+        mode, box_length, sign):
+    case = RunCase(0.2, 0.9, 5.0, box_length, 200.0)
+    times = np.linspace(100.0, 200.0, 6)
+    m = measure_mode(mode, case, TfmSettings(), times)
+    main = "velocity" if mode == "transverse" else "solids_fraction"
+    for t1, t2 in ((100.0, 120.0), (120.0, 200.0)):
+        for field in ((main, "temperature") if mode == "longitudinal" else (main,)):
+            sim, theory = m.rates(field, t1, t2)
+            assert sim == pytest.approx(theory, rel=0.10), (field, t1, t2)
+    assert np.sign(m.rates(main, 100.0, 200.0)[0]) == sign
+    for field in m.simulated:
+        np.testing.assert_allclose(m.simulated[field], m.theory[field], rtol=0.05)
 
 
 def test_unknown_mode_is_refused():

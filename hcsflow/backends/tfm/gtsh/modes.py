@@ -1,8 +1,11 @@
 """Seeded linear modes of the GTSH solver, measured against :mod:`hcsflow.kinetic.linear_stability`.
 
 A mode of wavenumber ``k = 2 pi/L*`` along ``x`` (the box's first mode) is seeded at small
-amplitude on the uniform HCSt at ``t* = 0`` and the solver is advanced to a list of times; at
-each one the mode's physical Fourier amplitude is projected out of the cell (or face) fields:
+amplitude on the uniform HCSt at ``t* = t_start`` (0, or a late time such as 100 where the
+thermal drag rivals the collisions: the uniform state then has the HCSt temperature
+``theta(t_start)`` of :func:`hcsflow.kinetic.linear_stability.hcst_theta`) and the solver
+is advanced to a list of times; at each one the mode's physical Fourier amplitude is projected
+out of the cell (or face) fields:
 
 * ``transverse`` (shear, vortex): ``u_s,y = A sin(k x)`` (faces of ``y`` sit at the cell
   centres in ``x``), gas at rest; amplitude ``velocity`` of ``u_s,y``;
@@ -53,9 +56,10 @@ class ModeMeasurement:
         return out[0], out[1]
 
 
-def seeded_state(mode: str, case: RunCase, settings: TfmSettings, amplitude: float):
-    """The uniform HCSt with one seeded mode (module docstring); returns the
-    :class:`.state.FlowState` and the physical amplitudes of the seed (the ``initial`` of
+def seeded_state(mode: str, case: RunCase, settings: TfmSettings, amplitude: float,
+                 t_start: float = 0.0):
+    """The uniform HCSt at ``t* = t_start`` with one seeded mode (module docstring); returns
+    the :class:`.state.FlowState` and the physical amplitudes of the seed (the ``initial`` of
     :func:`hcsflow.kinetic.linear_stability.integrate_mode`)."""
     from hcsflow.backends.tfm.gtsh.state import FlowState
     from hcsflow.kinetic import gtsh, linear_stability
@@ -64,25 +68,28 @@ def seeded_state(mode: str, case: RunCase, settings: TfmSettings, amplitude: flo
     h = case.box_length / n
     k = 2.0 * math.pi / case.box_length
     x = (np.arange(n) + 0.5) * h
+    params = gtsh.GtshParameters(case.restitution, case.rho_star, case.re_t0, settings.eps_m,
+                                 settings.k_form)
+    theta0 = float(linear_stability.hcst_theta(t_start, case.phi, params)) if t_start else 1.0
     phi = np.full((n, n, n), case.phi)
-    theta = np.ones((n, n, n))
+    theta = np.full((n, n, n), theta0)
     u_s = np.zeros((3, n, n, n))
     u_g = np.zeros((3, n, n, n))
     if mode == "transverse":
         u_s[1] = amplitude * np.sin(k * x)[:, None, None]
-        return FlowState(phi, theta, u_s, u_g, np.zeros((n, n, n))), (amplitude, 0.0)
+        return (FlowState(phi, theta, u_s, u_g, np.zeros((n, n, n)), t_star=t_start),
+                (amplitude, 0.0))
     if mode != "longitudinal":
         raise ValueError(f"mode = {mode!r} is not allowed: must be 'transverse' or "
                          "'longitudinal'")
-    params = gtsh.GtshParameters(case.restitution, case.rho_star, case.re_t0, settings.eps_m,
-                                 settings.k_form)
-    dphi, dtheta, w = linear_stability.longitudinal_seed(k, case.phi, params,
+    dphi, dtheta, w = linear_stability.longitudinal_seed(k, case.phi, params, t_star=t_start,
                                                          amplitude=amplitude)
     phi += dphi * np.cos(k * x)[:, None, None]
     theta += dtheta * np.cos(k * x)[:, None, None]
     u_s[0] = w * np.sin(k * (x + 0.5 * h))[:, None, None]
     u_g[0] = -case.phi / (1.0 - case.phi) * u_s[0]
-    return FlowState(phi, theta, u_s, u_g, np.zeros((n, n, n))), (dphi, dtheta, w)
+    return (FlowState(phi, theta, u_s, u_g, np.zeros((n, n, n)), t_star=t_start),
+            (dphi, dtheta, w))
 
 
 def _project(values: NDArray[np.float64], basis: NDArray[np.float64]) -> float:
@@ -93,19 +100,20 @@ def _project(values: NDArray[np.float64], basis: NDArray[np.float64]) -> float:
 
 def measure_mode(mode: str, case: RunCase, settings: TfmSettings, times: Sequence[float],
                  amplitude: float = 1e-4) -> ModeMeasurement:
-    """Seed ``mode`` (amplitude of ``u_s,y`` or of ``dphi``), run the GTSH solver to each of
-    ``times`` (``t*``, increasing, the first 0) and integrate the linear theory alike."""
+    """Seed ``mode`` (amplitude of ``u_s,y`` or of ``dphi``) at ``t* = times[0]``, run the
+    GTSH solver to each of ``times`` (``t*``, increasing) and integrate the linear theory
+    alike."""
     from hcsflow.backends.tfm.gtsh.run import advance_to, model_constants, numerics
     from hcsflow.backends.tfm.gtsh.stepping import Stepper
     from hcsflow.kinetic import gtsh, linear_stability
 
-    state, seed = seeded_state(mode, case, settings, amplitude)
+    t = np.asarray(times, dtype=float)
+    state, seed = seeded_state(mode, case, settings, amplitude, t_start=float(t[0]))
     n = state.n
     h = case.box_length / n
     k = 2.0 * math.pi / case.box_length
     x = (np.arange(n) + 0.5) * h
     stepper = Stepper(n, model_constants(case, settings), numerics(case, settings))
-    t = np.asarray(times, dtype=float)
     fields = ("velocity",) if mode == "transverse" else (
         "solids_fraction", "temperature", "velocity")
     sim: dict[str, list[float]] = {f: [] for f in fields}
@@ -121,6 +129,6 @@ def measure_mode(mode: str, case: RunCase, settings: TfmSettings, times: Sequenc
     params = gtsh.GtshParameters(case.restitution, case.rho_star, case.re_t0, settings.eps_m,
                                  settings.k_form)
     hist = linear_stability.integrate_mode(k, float(t[-1]), case.phi, params, mode,
-                                           initial=seed, t_eval=t)
+                                           initial=seed, t_eval=t, t_start=float(t[0]))
     return ModeMeasurement(mode, k, t, {f: np.array(v) for f, v in sim.items()},
                            {f: hist.amplitudes[f] for f in fields})
