@@ -27,6 +27,7 @@ from hcsflow.config import (
     check_value,
     load_config,
 )
+from hcsflow.kinetic.hcst import K_FORMS
 
 
 def _finite_float(text: str) -> float:
@@ -66,8 +67,8 @@ def _add_theory_args(p: argparse.ArgumentParser, many: bool) -> None:
                    default=[5.0, 10.0, 30.0] if many else None,
                    help="initial thermal Reynolds number(s), > 0")
     p.add_argument("--rho-star", type=float, default=1000.0, help="rho_s/rho_f (default 1000)")
-    p.add_argument("--k-form", choices=["mfix_exa", "mfix"], default="mfix_exa",
-                   help="form of K(phi) in R_diss (default mfix_exa)")
+    p.add_argument("--k-form", choices=list(K_FORMS), default="mfix_exa",
+                   help="form of R_diss: K(phi), or mfix_21_3 (default mfix_exa)")
     p.add_argument("--eps-m", type=float, default=0.01, help="lubrication cut-off in R0")
 
 
@@ -138,7 +139,8 @@ def _theory_values(args: argparse.Namespace) -> dict[str, Any]:
         "phi": args.phi, "restitution": args.restitution, "re_t0": args.re_t0,
         "rho_star": args.rho_star, "k_form": args.k_form,
         "chi": hcst.chi(args.phi), "F_star": hcst.beetstra_drag(args.phi, 0.0),
-        "R0": hcst.r0(args.phi, args.eps_m), "K": hcst.k_coefficient(args.phi, args.k_form),
+        "R0": hcst.r0(args.phi, args.eps_m, args.k_form),
+        "K": hcst.k_coefficient(args.phi, args.k_form),
         "a2": hcst.a2(args.restitution), "A": c.A, "B": c.B,
         "re_t_inf": hcst.frozen_reynolds(args.phi, args.rho_star),
         "t_inf": hcst.frozen_time(args.phi, args.restitution, args.re_t0, args.rho_star,

@@ -302,7 +302,7 @@ def _commands(tmp: Path, runs: list[Path]) -> dict[str, tuple[list[str], list[st
                "--seed", "--replicate", "--threads", "--dem-substeps", "--cell-size", "--skin",
                "--drift-interval", "--output-interval", "--snapshot-interval",
                "--checkpoint-minutes", "--coll-fraction", "--eps-m", "--phi-max"]
-    tfm = ["--phi", "--box-length", "--t-end", "--cell-size", "--filter-fwhm", "--diameter",
+    tfm = ["--phi", "--box-length", "--t-end", "--cell-size", "--filter-width", "--diameter",
            "--gas-density", "--gas-viscosity", "--output-interval", "--time-step",
            "--max-courant", "--schedule-tolerance", "--n-modes", "--alpha-max",
            "--residual-alpha", "--n-outer-correctors", "--n-correctors", "--n-alpha-subcycles",

@@ -53,8 +53,8 @@ def test_summary_names_each_column():
 
 
 def test_dataset_records_parameters():
-    ds = table1_dataset(k_form="mfix", rho_star=500.0)
-    assert ds.attrs["k_form"] == "mfix" and ds.attrs["rho_star"] == 500.0
+    ds = table1_dataset(k_form="sqrt_phi", rho_star=500.0)
+    assert ds.attrs["k_form"] == "sqrt_phi" and ds.attrs["rho_star"] == 500.0
     assert ds["t_inf"].attrs["units"] == "d/sqrt(T0)"
     assert "version_numpy" in ds.attrs
     assert np.isnan(ds["t_inf_paper"].sel(phi=0.1, restitution=0.9, re_t0=5)) == (

@@ -31,7 +31,8 @@ granular temperature ``theta``::
         - (3/2) phi theta (zeta_0 + zeta_U div u) - (3/2) phi theta (2 gamma/m) + S_ne  (energy)
 
     tau   = eta (grad u + grad u^T) + (lambda - (2/3) eta) (div u) I
-    tau_g = mu_g (grad u_g + grad u_g^T) - (2/3) mu_g (div u_g) I     (MFiX's default gas stress)
+    tau_g = eps_g mu_g (grad u_g + grad u_g^T - (2/3) (div u_g) I),  eps_g = 1 - phi
+            (gas_stress "volume_averaged", the default; "mfix": MFiX's, without eps_g)
     q     = -kappa grad theta - mu grad phi
 
 (the solids density ``rho_s = 1`` multiplies the solids inertia and every ``phi theta`` term).
@@ -92,7 +93,9 @@ Mean drag (Beetstra et al. 2007, :func:`hcsflow.kinetic.hcst.beetstra_beta`):
 ``beta = 18 mu_g (1-phi) phi F(phi, Re)`` with ``Re = (1-phi) Re_T0 |u_g - u|``.
 
 What differs from MFiX's GTSH and why: (i) ``K(phi)`` defaults to the MFIX-Exa form
-(:data:`hcsflow.kinetic.hcst.K_FORMS`; MFiX's own is ``k_form="mfix"``), as the project's HCSt does;
+(:data:`hcsflow.kinetic.hcst.K_FORMS`), as the project's HCSt does; MFiX 21.3's GTSH sets
+``K = 0`` and keeps only ``1 + 3 sqrt(phi/2)`` of ``R0`` at ``phi <= 0.1``
+(``k_form="mfix_21_3"``);
 (ii) MFiX sets ``a2 = 0`` for ``Re_T < 2e-4``; here ``a2`` is always (6.21); (iii) the
 denominator ``nu_kappa - 2 zeta_0 - 2 theta d(gamma/m)/dtheta`` of ``kappa_k*`` (7.14) falls
 through zero in dilute, drag-dominated cells (``nu_kappa`` goes as ``phi``, the drag term does
@@ -101,7 +104,8 @@ floors ``kappa_k`` at zero below that point and keeps the singularity above it. 
 term is capped so that the denominator stays at least half its granular value
 ``nu_kappa - 2 zeta_0``: this changes nothing without gas nor, at ``rho* = 1000``, above
 ``phi ~ 5e-4``, and keeps ``kappa`` and ``mu`` finite and ``kappa`` positive for every ``phi``;
-(iv) MFiX's gas stress has no ``(1 - phi)`` factor: neither has this model's ``tau_g``;
+(iv) MFiX's gas stress has no ``(1 - phi)`` factor; this model's ``tau_g`` has it by default
+(``gas_stress``, :data:`GAS_STRESSES`);
 (v) MFiX's comment on (6.24) gives ``5/16`` for the ``e^2`` coefficient of ``mu42``, its code
 ``15/16``: we use ``15/16``, which reproduces van Noije & Ernst's ``a2`` (``5/16`` does not).
 """
@@ -125,13 +129,19 @@ COEFFICIENTS: tuple[str, ...] = (
     "cooling_divergence", "thermal_drag_rate",
 )
 
+#: Forms of the gas stress: ``volume_averaged`` ``tau_g`` with the factor ``eps_g = 1 - phi``
+#: (the volume-averaged equations, and OpenFOAM's phase stress; the default), ``mfix`` without
+#: it (MFiX's gas stress).
+GAS_STRESSES: tuple[str, ...] = ("volume_averaged", "mfix")
+
 #: Integer codes of the ``K(phi)`` forms (:data:`hcsflow.kinetic.hcst.K_FORMS`) for the numba
 #: kernels.
-K_FORM_CODES: dict[str, int] = {"mfix_exa": 0, "mfix": 1}
+K_FORM_CODES: dict[str, int] = {"mfix_exa": 0, "sqrt_phi": 1, "mfix_21_3": 2}
 
 #: Solids fraction above which ``S* = 0`` (GTSH (8.3)).
 S_STAR_MAX_PHI = 0.64356
 
+_MFIX_DILUTE_R0_PHI = hcst.MFIX_DILUTE_R0_PHI
 _SQRT_PI = math.sqrt(math.pi)
 _SQRT_2PI = math.sqrt(2.0 * math.pi)
 _MASS = math.pi / 6.0
@@ -164,27 +174,36 @@ def _beetstra_f(phi: float, re: float) -> float:
 
 
 @numba.njit(cache=True)
-def _r0(phi: float, eps_m: float) -> float:
-    """Stokes part ``R0(phi)`` of the thermal drag (:func:`hcsflow.kinetic.hcst.r0`)."""
-    return (1.0 + 3.0 * math.sqrt(phi / 2.0) + (135.0 / 64.0) * phi * math.log(phi)
+def _r0(phi: float, eps_m: float, k_form_code: int = 0) -> float:
+    """Stokes part ``R0(phi)`` of the thermal drag (:func:`hcsflow.kinetic.hcst.r0`; code 2,
+    ``mfix_21_3``: ``1 + 3 sqrt(phi/2)`` at ``phi <= 0.1``)."""
+    dilute = 1.0 + 3.0 * math.sqrt(phi / 2.0)
+    if k_form_code == 2 and phi <= _MFIX_DILUTE_R0_PHI:
+        return dilute
+    return (dilute + (135.0 / 64.0) * phi * math.log(phi)
             + 11.26 * phi * (1.0 - 5.1 * phi + 16.57 * phi ** 2 - 21.77 * phi ** 3)
             - phi * _chi(phi) * math.log(eps_m))
 
 
 @numba.njit(cache=True)
-def _phi_dr0(phi: float, eps_m: float) -> float:
-    """``phi dR0/dphi``."""
-    return (1.5 * math.sqrt(phi / 2.0) + (135.0 / 64.0) * phi * (math.log(phi) + 1.0)
+def _phi_dr0(phi: float, eps_m: float, k_form_code: int = 0) -> float:
+    """``phi dR0/dphi`` (of :func:`_r0`)."""
+    dilute = 1.5 * math.sqrt(phi / 2.0)
+    if k_form_code == 2 and phi <= _MFIX_DILUTE_R0_PHI:
+        return dilute
+    return (dilute + (135.0 / 64.0) * phi * (math.log(phi) + 1.0)
             + 11.26 * phi * (1.0 - 10.2 * phi + 49.71 * phi ** 2 - 87.08 * phi ** 3)
             - phi * math.log(eps_m) * (_chi(phi) + phi * _dchi(phi)))
 
 
 @numba.njit(cache=True)
 def _k_coef(phi: float, k_form_code: int) -> float:
-    """``K(phi)`` (:func:`hcsflow.kinetic.hcst.k_coefficient`; code 0 ``mfix_exa``, 1 ``mfix``)."""
+    """``K(phi)`` (:func:`hcsflow.kinetic.hcst.k_coefficient`; codes :data:`K_FORM_CODES`)."""
     if k_form_code == 0:
         return (0.096 + 0.142 * phi ** 0.212) / (1.0 - phi) ** 4.454
-    return math.sqrt(0.3 * phi) / (1.0 - phi) ** 3.6
+    if k_form_code == 1:
+        return math.sqrt(0.3 * phi) / (1.0 - phi) ** 3.6
+    return 0.0
 
 
 @numba.njit(cache=True)
@@ -193,7 +212,9 @@ def _phi_dk(phi: float, k_form_code: int) -> float:
     k = _k_coef(phi, k_form_code)
     if k_form_code == 0:
         return 0.142 * 0.212 * phi ** 0.212 / (1.0 - phi) ** 4.454 + 4.454 * phi * k / (1.0 - phi)
-    return k * (0.5 + 3.6 * phi / (1.0 - phi))
+    if k_form_code == 1:
+        return k * (0.5 + 3.6 * phi / (1.0 - phi))
+    return 0.0
 
 
 # --- neighbour effect ---------------------------------------------------------------------------
@@ -303,9 +324,10 @@ def gtsh_coefficients(phi: float, theta: float, restitution: float, rho_star: fl
 
     # gas: thermal drag gamma/m = 18 mu_g R_diss (8.1), its derivatives; neighbour effect xi
     k_phi = _k_coef(phi, k_form_code)
-    gamma_m = 18.0 * mu_g * (_r0(phi, eps_m) + k_phi * re_t)
+    gamma_m = 18.0 * mu_g * (_r0(phi, eps_m, k_form_code) + k_phi * re_t)
     theta_dgamma_m = 9.0 * mu_g * k_phi * re_t
-    phi_dgamma_m = 18.0 * mu_g * (_phi_dr0(phi, eps_m) + re_t * _phi_dk(phi, k_form_code))
+    phi_dgamma_m = 18.0 * mu_g * (_phi_dr0(phi, eps_m, k_form_code)
+                                  + re_t * _phi_dk(phi, k_form_code))
     xi = _xi(phi, theta, slip_squared, rho_star, re_t0)
     s_star = _s_star(phi)
     phi_dxi = xi * _phi_ds_star(phi) / s_star if s_star > 0.0 else 0.0
@@ -375,8 +397,9 @@ def _fill(phi: NDArray[np.float64], theta: NDArray[np.float64],
 class GtshParameters:
     """The constants of the model: restitution ``e``, density ratio ``rho* = rho_s/rho_g``,
     initial thermal Reynolds number ``Re_T0 = rho_g d sqrt(T0)/mu_g``, the lubrication cut-off
-    ``eps_m`` of ``R0``, the ``K(phi)`` form (:data:`hcsflow.kinetic.hcst.K_FORMS`) and whether the
-    neighbour effect is on (off: ``xi = 0`` and no source, whatever the slip)."""
+    ``eps_m`` of ``R0``, the ``K(phi)`` form (:data:`hcsflow.kinetic.hcst.K_FORMS`), whether the
+    neighbour effect is on (off: ``xi = 0`` and no source, whatever the slip) and the gas stress
+    (:data:`GAS_STRESSES`)."""
 
     restitution: float
     rho_star: float
@@ -384,6 +407,7 @@ class GtshParameters:
     eps_m: float = hcst.DEFAULT_EPS_M
     k_form: hcst.KForm = "mfix_exa"
     neighbour_effect: bool = True
+    gas_stress: str = "volume_averaged"
 
     def __post_init__(self) -> None:
         check_restitution(self.restitution)
@@ -393,6 +417,9 @@ class GtshParameters:
         if self.k_form not in K_FORM_CODES:
             raise ValueError(f"k_form = {self.k_form!r} is not allowed: must be one of "
                              f"{tuple(K_FORM_CODES)}")
+        if self.gas_stress not in GAS_STRESSES:
+            raise ValueError(f"gas_stress = {self.gas_stress!r} is not allowed: must be one of "
+                             f"{GAS_STRESSES}")
 
     @property
     def k_form_code(self) -> int:

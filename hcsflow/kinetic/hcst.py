@@ -23,14 +23,24 @@ from numpy.typing import ArrayLike, NDArray
 
 from hcsflow._checks import check_phi, check_positive, check_restitution, scalar_or_array
 
-KForm = Literal["mfix_exa", "mfix"]
-K_FORMS: tuple[str, ...] = ("mfix_exa", "mfix")
-"""Forms of the Re_T coefficient ``K(phi)`` of ``R_diss``:
+KForm = Literal["mfix_exa", "sqrt_phi", "mfix_21_3"]
+K_FORMS: tuple[str, ...] = ("mfix_exa", "sqrt_phi", "mfix_21_3")
+"""Forms of the thermal drag ``R_diss = R0 + K(phi) Re_T`` (the name says which ``K``):
 
-- ``"mfix_exa"``: ``(0.096 + 0.142 phi^0.212)/(1-phi)^4.454`` (a public MFIX-Exa HCS checker;
-  reproduces the paper's Table 1 best; the default);
-- ``"mfix"``: ``sqrt(0.3 phi)/(1-phi)^3.6`` (MFiX ``kintheory_mod.f``, ``K_phi``).
+- ``"mfix_exa"``: ``K = (0.096 + 0.142 phi^0.212)/(1-phi)^4.454`` (Yin, Zenk, Mitrano & Hrenya
+  2013, eq. 2.7, as MFiX's ``K_phi`` writes it before zeroing it, and a public MFIX-Exa HCS
+  checker uses it), the full Wylie-Koch-Ladd ``R0``; reproduces the paper's Table 1 best; the
+  default;
+- ``"sqrt_phi"``: ``K = sqrt(0.3 phi)/(1-phi)^3.6``, the full ``R0`` (where this form comes from
+  is not traced; it is not MFiX's ``K_phi``, to which it was once attributed);
+- ``"mfix_21_3"``: the whole ``R_diss`` of MFiX 21.3's GTSH kinetic theory (its ``G_gtsh``):
+  ``K = 0`` ("for compatibility with GTSH JFM (2012)") and ``R0 = 1 + 3 sqrt(phi/2)`` for
+  ``phi <= 0.1`` (the full ``R0`` above; :data:`MFIX_DILUTE_R0_PHI`).
 """
+
+MFIX_DILUTE_R0_PHI = 0.1
+"""Solids fraction at and below which ``k_form = "mfix_21_3"`` keeps only ``1 + 3 sqrt(phi/2)``
+of ``R0``."""
 
 DEFAULT_EPS_M = 0.01
 """Lubrication cut-off ``eps_m`` in ``R0`` (Wylie, Koch & Ladd 2003)."""
@@ -85,34 +95,45 @@ def beetstra_beta(
                             / diameter**2)
 
 
-def r0(phi: ArrayLike, eps_m: float = DEFAULT_EPS_M) -> float | NDArray[np.float64]:
+def r0(phi: ArrayLike, eps_m: float = DEFAULT_EPS_M, k_form: KForm = "mfix_exa"
+       ) -> float | NDArray[np.float64]:
     """Stokes part of the thermal drag (Wylie, Koch & Ladd 2003).
 
     ``R0 = 1 + 3 sqrt(phi/2) + (135/64) phi ln(phi)
-    + 11.26 phi (1 - 5.1 phi + 16.57 phi^2 - 21.77 phi^3) - phi chi ln(eps_m)``.
+    + 11.26 phi (1 - 5.1 phi + 16.57 phi^2 - 21.77 phi^3) - phi chi ln(eps_m)``; with
+    ``k_form = "mfix_21_3"`` only ``1 + 3 sqrt(phi/2)`` at ``phi <= 0.1`` (:data:`K_FORMS`).
     """
     p = check_phi(phi)
     check_positive("eps_m", eps_m)
+    _check_k_form(k_form)
     c = np.asarray(chi(p))
+    dilute = 1.0 + 3.0 * np.sqrt(p / 2.0)
     val = (
-        1.0
-        + 3.0 * np.sqrt(p / 2.0)
+        dilute
         + (135.0 / 64.0) * p * np.log(p)
         + 11.26 * p * (1.0 - 5.1 * p + 16.57 * p**2 - 21.77 * p**3)
         - p * c * math.log(eps_m)
     )
+    if k_form == "mfix_21_3":
+        val = np.where(p <= MFIX_DILUTE_R0_PHI, dilute, val)
     return scalar_or_array(val)
+
+
+def _check_k_form(k_form: str) -> None:
+    if k_form not in K_FORMS:
+        raise ValueError(f"k_form = {k_form!r} is not allowed: must be one of {K_FORMS}")
 
 
 def k_coefficient(phi: ArrayLike, k_form: KForm = "mfix_exa") -> float | NDArray[np.float64]:
     """Coefficient ``K(phi)`` of the inertial part ``K Re_T`` of ``R_diss`` (:data:`K_FORMS`)."""
     p = check_phi(phi)
+    _check_k_form(k_form)
     if k_form == "mfix_exa":
         val = (0.096 + 0.142 * p**0.212) / (1.0 - p) ** 4.454
-    elif k_form == "mfix":
+    elif k_form == "sqrt_phi":
         val = np.sqrt(0.3 * p) / (1.0 - p) ** 3.6
     else:
-        raise ValueError(f"k_form = {k_form!r} is not allowed: must be one of {K_FORMS}")
+        val = np.zeros_like(p, dtype=float)
     return scalar_or_array(val)
 
 
@@ -131,7 +152,7 @@ def r_diss(
     if np.any(rt < 0.0):
         raise ValueError(f"re_t = {re_t!r} is out of range: must be >= 0")
     return scalar_or_array(
-        np.asarray(r0(phi, eps_m)) + np.asarray(k_coefficient(phi, k_form)) * rt
+        np.asarray(r0(phi, eps_m, k_form)) + np.asarray(k_coefficient(phi, k_form)) * rt
     )
 
 
@@ -189,7 +210,7 @@ def hcst_coefficients(
     check_positive("rho_star", rho_star)
     k = float(k_coefficient(phi, k_form))
     a = float(haff_coefficient(phi, restitution)) + 36.0 * k / rho_star
-    b = 36.0 * float(r0(phi, eps_m)) / (rho_star * re_t0)
+    b = 36.0 * float(r0(phi, eps_m, k_form)) / (rho_star * re_t0)
     return HCStCoefficients(A=a, B=b)
 
 

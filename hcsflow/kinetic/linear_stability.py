@@ -20,7 +20,9 @@ Transversal (shear, vortex) modes, ``u^`` of solids and gas perpendicular to ``k
                        [ b_g,                     -nu_g k^2 - b_g + Gamma/2 ]] [u^, u^_g]
 
 ``nu = eta/phi0``, ``b_s = beta0/phi0``, ``b_g = beta0 rho*/(1-phi0)``,
-``nu_g = mu_g rho*/(1-phi0)``, ``beta0 = beta(phi0, 0)``.
+``nu_g = mu_s,g rho*/(1-phi0)``, ``beta0 = beta(phi0, 0)``; ``mu_s,g`` is the viscosity of the
+gas stress: ``(1-phi0) mu_g`` (``gas_stress = "volume_averaged"``, the default) or ``mu_g``
+(``"mfix"``; :data:`hcsflow.kinetic.gtsh.GAS_STRESSES`).
 
 Longitudinal (clustering) modes, ``(rho^, T^, w^)``; mixture continuity gives
 ``u_g = -phi0 u/(1-phi0)``, the gas momentum gives ``p_g``, which is eliminated::
@@ -33,7 +35,7 @@ Longitudinal (clustering) modes, ``(rho^, T^, w^)``; mixture continuity gives
                 + [Gamma/2 - (eta_L k^2 + beta_eff)/rho_eff] w^
 
 with ``rho_eff = phi0 + phi0^2/(rho* (1-phi0))`` (solids plus the counterflowing gas),
-``eta_L = (4/3) eta + lambda + (4/3) mu_g phi0^2/(1-phi0)^2`` and
+``eta_L = (4/3) eta + lambda + (4/3) mu_s,g phi0^2/(1-phi0)^2`` and
 ``beta_eff = beta0/(1-phi0)^2`` (the counterflow slip is ``u/(1-phi0)``; the solids feel the drag
 and ``-phi0 grad p_g``).
 
@@ -166,16 +168,18 @@ def base_state(phi: float, theta: float, params: gtsh.GtshParameters,
     re_t = params.re_t0 * math.sqrt(theta)
     k_phi = float(hcst.k_coefficient(phi, params.k_form))
     phi_dcooling = (zeta0 * (1.0 + phi * dchi / chi)
-                    + 36.0 * mu_g * (gtsh._phi_dr0(phi, params.eps_m)
+                    + 36.0 * mu_g * (gtsh._phi_dr0(phi, params.eps_m, params.k_form_code)
                                      + re_t * gtsh._phi_dk(phi, params.k_form_code)))
     theta_dcooling = 0.5 * zeta0 + 18.0 * mu_g * k_phi * re_t
     beta0 = float(gtsh.mean_drag(phi, 0.0, params))
     if gas == "two_fluid":
         r = phi / (1.0 - phi)
+        # the gas stress's viscosity: eps_g mu_g (volume-averaged) or mu_g (MFiX's)
+        mu_stress = mu_g * (1.0 - phi) if params.gas_stress == "volume_averaged" else mu_g
         rho_eff = phi + params.gas_density * phi * r
-        eta_l = 4.0 / 3.0 * eta + lam + 4.0 / 3.0 * mu_g * r * r
+        eta_l = 4.0 / 3.0 * eta + lam + 4.0 / 3.0 * mu_stress * r * r
         beta_eff = beta0 / (1.0 - phi) ** 2
-        nu_g = mu_g / (params.gas_density * (1.0 - phi))
+        nu_g = mu_stress / (params.gas_density * (1.0 - phi))
         b_g = beta0 / (params.gas_density * (1.0 - phi))
     else:
         rho_eff, eta_l, beta_eff = phi, 4.0 / 3.0 * eta + lam, beta0

@@ -37,11 +37,13 @@ $defs:
     exclusiveMinimum: 0
   k_form:
     description: >
-      Form of K(phi) in the thermal drag R_diss = R0 + K Re_T: "mfix_exa"
-      (0.096 + 0.142 phi^0.212)/(1-phi)^4.454, which reproduces Table 1 best, or "mfix"
-      sqrt(0.3 phi)/(1-phi)^3.6 (MFiX kintheory_mod.f).
+      Form of the thermal drag R_diss = R0 + K(phi) Re_T: "mfix_exa" K = (0.096 + 0.142
+      phi^0.212)/(1-phi)^4.454 (Yin et al. 2013), which reproduces Table 1 best; "sqrt_phi"
+      K = sqrt(0.3 phi)/(1-phi)^3.6 (origin not traced); "mfix_21_3" the whole R_diss of MFiX
+      21.3's GTSH (K = 0, R0 = 1 + 3 sqrt(phi/2) at phi <= 0.1). The full Wylie-Koch-Ladd R0
+      otherwise.
     type: string
-    enum: [mfix_exa, mfix]
+    enum: [mfix_exa, sqrt_phi, mfix_21_3]
     default: mfix_exa
   eps_m:
     description: Lubrication cut-off eps_m in R0(phi) of the thermal drag.
@@ -469,8 +471,12 @@ properties:
         enum: [none, wylie]
         default: none
       k_form:
-        description: K(phi) form of R_diss in the thermal drag (thermal_drag "wylie").
-        $ref: "#/$defs/k_form"
+        description: >
+          K(phi) form of R_diss in the thermal drag (thermal_drag "wylie"): "mfix_exa" or
+          "sqrt_phi" (the K forms of the top-level k_form; MFiX 21.3's is the TFM's only).
+        type: string
+        enum: [mfix_exa, sqrt_phi]
+        default: mfix_exa
       eps_m:
         description: Lubrication cut-off of R0(phi) in the thermal drag (thermal_drag "wylie").
         $ref: "#/$defs/eps_m"
@@ -529,11 +535,22 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 1.0
-      filter_fwhm:
-        description: Full width at half maximum of the Gaussian filter of the initial particle state, in d.
+      filter_width:
+        description: >
+          Width in d of the Gaussian filter of the initial particle state onto the grid ("a
+          Gaussian filter with a width of four particle diameters"); filter_width_meaning says
+          which width it is.
         type: number
         exclusiveMinimum: 0
         default: 4.0
+      filter_width_meaning:
+        description: >
+          What filter_width measures: "fwhm" (the default; full width at half maximum, sigma =
+          width/2.355) or "sigma" (the standard deviation). The paper does not say; docs/tfm.md
+          measures what it moves.
+        type: string
+        enum: [fwhm, sigma]
+        default: fwhm
       diameter:
         description: Particle diameter d in metres for OpenFOAM's SI units.
         type: number
@@ -583,10 +600,23 @@ properties:
         type: integer
         minimum: 2
         default: 3
-      k_form:
-        description: K(phi) form of R_diss in the thermal-drag correction.
+      gas_stress:
+        description: >
+          Gas viscous stress of the built-in GTSH solver: "volume_averaged" (the default)
+          div(eps_g tau_g) with eps_g = 1 - phi, as the volume-averaged equations and OpenFOAM's
+          phase stress, or "mfix" div(tau_g) without eps_g, as MFiX (the paper leaves it open;
+          docs/tfm.md measures what it moves).
         type: string
-        enum: [mfix_exa, mfix]
+        enum: [volume_averaged, mfix]
+        default: volume_averaged
+      k_form:
+        description: >
+          Form of R_diss in the thermal drag (the top-level k_form): "mfix_exa" (the default,
+          the full Wylie-Koch-Ladd R0), "sqrt_phi", or "mfix_21_3", the thermal drag of MFiX
+          21.3's GTSH build (K = 0, R0 = 1 + 3 sqrt(phi/2) at phi <= 0.1; which build ran the
+          paper's TFM is not known; docs/tfm.md).
+        type: string
+        enum: [mfix_exa, sqrt_phi, mfix_21_3]
         default: mfix_exa
       eps_m:
         description: Lubrication cut-off of R0(phi) in the thermal-drag correction.

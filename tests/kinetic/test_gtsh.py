@@ -149,7 +149,8 @@ def test_elastic_limit_is_the_enskog_dense_gas(phi):
 
 @pytest.mark.parametrize("phi", (0.05, 0.1, 0.2, 0.3, 0.4))
 @pytest.mark.parametrize("e", (0.9, 0.8))
-@pytest.mark.parametrize("re_t0,k_form", [(5.0, "mfix_exa"), (30.0, "mfix_exa"), (10.0, "mfix")])
+@pytest.mark.parametrize("re_t0,k_form", [(5.0, "mfix_exa"), (30.0, "mfix_exa"),
+                                          (10.0, "sqrt_phi"), (5.0, "mfix_21_3")])
 def test_uniform_state_is_the_hcst(phi, e, re_t0, k_form):
     """The uniform energy equation, -(zeta_0 + 2 gamma/m) theta, is theory's
     -(A theta^(3/2) + B theta) at every theta (1e-12)."""
@@ -312,7 +313,7 @@ def test_slip_enters_through_the_neighbour_effect_only_when_on():
 def test_kernel_api_order_shape_and_guards():
     """The njit kernel's tuple follows COEFFICIENTS (the wrapper's fields), arrays broadcast,
     phi <= 0 or theta <= 0 give zeros, and bad parameters are refused."""
-    params = gtsh.GtshParameters(0.9, 1000.0, 5.0, k_form="mfix")
+    params = gtsh.GtshParameters(0.9, 1000.0, 5.0, k_form="sqrt_phi")
     raw = gtsh.gtsh_coefficients(0.2, 0.5, 0.9, 1000.0, 5.0, 0.01, 1)
     wrapped = gtsh.coefficients(0.2, 0.5, params).as_dict()
     assert tuple(wrapped) == gtsh.COEFFICIENTS

@@ -226,10 +226,23 @@ def test_r0_dilute_limit_is_the_isolated_sphere_and_brinkman_screening():
 def test_r_diss_stokes_limit_and_the_k_forms(k_form):
     phi = 0.25
     # Re_T -> 0: only the Stokes part R0 remains
-    assert hcst.r_diss(phi, 0.0, k_form) == pytest.approx(hcst.r0(phi), rel=1e-15)
+    assert hcst.r_diss(phi, 0.0, k_form) == pytest.approx(
+        hcst.r0(phi, hcst.DEFAULT_EPS_M, k_form), rel=1e-15)
     # the two K forms agree within ~10% at phi = 0.2 (both fits of the same LB data)
-    assert hcst.k_coefficient(0.2, "mfix") == pytest.approx(
+    assert hcst.k_coefficient(0.2, "sqrt_phi") == pytest.approx(
         hcst.k_coefficient(0.2, "mfix_exa"), rel=0.1)
+
+
+@pytest.mark.parametrize("phi", [0.02, 0.05, 0.1])
+def test_mfix_21_3_keeps_only_the_dilute_stokes_term_at_low_phi(phi):
+    """MFiX 21.3's G_gtsh (kintheory_mod): K = 0 and R0 = 1 + 3 sqrt(phi/2) for phi <= 0.1,
+    a closed form typed from that source (phi 0.05: 1.474342)."""
+    expected = 1.0 + 3.0 * math.sqrt(phi / 2.0)
+    assert hcst.r_diss(phi, 7.0, "mfix_21_3") == pytest.approx(expected, rel=1e-14)
+    assert hcst.k_coefficient(phi, "mfix_21_3") == 0.0
+    assert hcst.r0(0.05, hcst.DEFAULT_EPS_M, "mfix_21_3") == pytest.approx(1.474342, rel=1e-6)
+    # above phi 0.1 the full Wylie-Koch-Ladd R0, still without K Re_T
+    assert hcst.r_diss(0.2, 7.0, "mfix_21_3") == pytest.approx(hcst.r0(0.2), rel=1e-14)
 
 
 # --- the HCSt -----------------------------------------------------------------------------------
@@ -240,7 +253,7 @@ def test_closed_form_matches_ode_integration(phi, restitution, re_t0, k_form):
     """y(t*) closed form against dT/dt = -zeta T - (2 gamma/m) T integrated directly, to 1e-8."""
     rho_star = 1000.0
     a_c = hcst.haff_coefficient(phi, restitution)
-    r0_phi = hcst.r0(phi)
+    r0_phi = hcst.r0(phi, hcst.DEFAULT_EPS_M, k_form)
     k = hcst.k_coefficient(phi, k_form)
 
     def rhs(_t, y):

@@ -43,8 +43,9 @@ GRANULAR = {"rho_star": 1e12, "re_t0": 1.0}
 PAPER = {"rho_star": 1000.0, "re_t0": 5.0}
 
 
-def params(e: float, rho_star: float, re_t0: float) -> gtsh.GtshParameters:
-    return gtsh.GtshParameters(e, rho_star, re_t0)
+def params(e: float, rho_star: float, re_t0: float,
+           gas_stress: str = "volume_averaged") -> gtsh.GtshParameters:
+    return gtsh.GtshParameters(e, rho_star, re_t0, gas_stress=gas_stress)
 
 
 def x_d_dx(f, x: float, h: float = 1e-5) -> float:
@@ -177,14 +178,19 @@ def beetstra_stokes_beta(phi: float, mu_g: float) -> float:
     return 18.0 * mu_g * (1.0 - phi) * phi * f
 
 
+@pytest.mark.parametrize("gas_stress", gtsh.GAS_STRESSES)
 @pytest.mark.parametrize("theta", (1.0, 1e-3))
-def test_transverse_eigenvalues_are_the_2x2_formula(theta):
+def test_transverse_eigenvalues_are_the_2x2_formula(theta, gas_stress):
     """``lambda = (a + d)/2 +- sqrt(((a - d)/2)^2 + b c)`` with
     ``a = Gamma/2 - eta k^2/phi - beta0/phi``, ``b = beta0/phi``, ``c = beta0 rho*/(1-phi)``,
-    ``d = Gamma/2 - mu_g rho* k^2/(1-phi) - beta0 rho*/(1-phi)``; ``at_rest``: ``a``.
+    ``d = Gamma/2 - nu_g rho* k^2 - beta0 rho*/(1-phi)``; ``at_rest``: ``a``. The gas momentum
+    per unit volume is ``(1-phi) rho_g du_g/dt = div((1-phi) tau_g) + ...`` (volume-averaged),
+    so ``nu_g = mu_g``; without the ``(1-phi)`` in the stress (MFiX) ``nu_g = mu_g/(1-phi)``.
     Tolerance 1e-10 (round-off)."""
     phi, e = 0.2, 0.9
-    prm = params(e, **PAPER)
+    prm = params(e, **PAPER, gas_stress=gas_stress)
+    nu_g = (1.0 / (PAPER["rho_star"] * PAPER["re_t0"])) * (
+        1.0 if gas_stress == "volume_averaged" else 1.0 / (1.0 - phi))
     mu_g = 1.0 / (PAPER["rho_star"] * PAPER["re_t0"])
     rho_star = PAPER["rho_star"]
     c = gtsh.coefficients(phi, theta, prm)
@@ -201,7 +207,7 @@ def test_transverse_eigenvalues_are_the_2x2_formula(theta):
         a = gamma / 2.0 - eta * k * k / phi - beta0 / phi
         b = beta0 / phi
         cc = beta0 * rho_star / (1.0 - phi)
-        d = gamma / 2.0 - mu_g * rho_star * k * k / (1.0 - phi) - cc
+        d = gamma / 2.0 - nu_g * rho_star * k * k - cc
         root = math.sqrt(((a - d) / 2.0) ** 2 + b * cc)
         scale = max(abs(a), abs(d))
         assert got[i, 0] == pytest.approx((a + d) / 2.0 + root, abs=1e-10 * scale)
@@ -209,8 +215,9 @@ def test_transverse_eigenvalues_are_the_2x2_formula(theta):
         assert got_rest[i, 0] == pytest.approx(a, abs=1e-10 * scale)
 
 
+@pytest.mark.parametrize("gas_stress", gtsh.GAS_STRESSES)
 @pytest.mark.parametrize("gas", ls.GAS_MODELS)
-def test_longitudinal_matrix_is_the_linearised_balances(gas):
+def test_longitudinal_matrix_is_the_linearised_balances(gas, gas_stress):
     """The 3x3 matrix from the balances of :mod:`hcsflow.kinetic.gtsh` in physical variables
     ``(dphi, dtheta, W = i k.du/k)``, linearised here (``Gamma_phi``, ``Gamma_theta``, ``p_phi`` by
     central differences), then scaled, ``S M S^-1 + diag(0, Gamma, Gamma/2)`` with
@@ -224,12 +231,15 @@ def test_longitudinal_matrix_is_the_linearised_balances(gas):
       mixture continuity ``u_g = -r u``, ``r = phi/(1-phi)``; the gas momentum gives
       ``grad p_g``, and ``-phi grad p_g`` in the solids' adds ``r/rho*`` of inertia per ``phi``,
       ``(4/3) mu_g r^2`` of viscosity and the drag ``beta0 (1 + r)^2``; at rest: ``rho_eff = phi``,
-      ``eta_L = (4/3) eta + lambda``, ``beta0``.
+      ``eta_L = (4/3) eta + lambda``, ``beta0``. With the volume-averaged gas stress
+      ``div((1-phi) tau_g)`` the gas viscous term is ``(1-phi) (4/3) mu_g k^2 w_g``, and the
+      viscosity it adds to the solids is ``(4/3) (1-phi) mu_g r^2``.
 
     Tolerance 1e-6 of each entry (the differences; measured 1e-9)."""
     phi, e, theta = 0.25, 0.8, 0.02
-    prm = params(e, **PAPER)
+    prm = params(e, **PAPER, gas_stress=gas_stress)
     mu_g, rho_star = 1.0 / (PAPER["rho_star"] * PAPER["re_t0"]), PAPER["rho_star"]
+    mu_stress = mu_g * (1.0 - phi) if gas_stress == "volume_averaged" else mu_g
 
     def coef(ph: float, th: float) -> dict[str, float]:
         return {k: float(v) for k, v in gtsh.coefficients(ph, th, prm).as_dict().items()}
@@ -248,7 +258,8 @@ def test_longitudinal_matrix_is_the_linearised_balances(gas):
     r = phi / (1.0 - phi)
     if gas == "two_fluid":
         rho_eff = phi + phi * r / rho_star
-        eta_l = 4.0 / 3.0 * c["shear_viscosity"] + c["bulk_viscosity"] + 4.0 / 3.0 * mu_g * r * r
+        eta_l = (4.0 / 3.0 * c["shear_viscosity"] + c["bulk_viscosity"]
+                 + 4.0 / 3.0 * mu_stress * r * r)
         beta_eff = beta0 * (1.0 + r) ** 2
     else:
         rho_eff, beta_eff = phi, beta0

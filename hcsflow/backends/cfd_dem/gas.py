@@ -112,6 +112,11 @@ KERNELS = ("trilinear", "gaussian")
 SIGMA_PER_FWHM = 1.0 / (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
+#: The ``K(phi)`` forms of :data:`hcsflow.kinetic.hcst.K_FORMS` the CFD-DEM thermal drag takes
+#: (``mfix_21_3`` is a whole ``R_diss``, kept for the KT-TFM's comparison of MFiX builds).
+CFD_DEM_K_FORMS: tuple[str, ...] = ("mfix_exa", "sqrt_phi")
+
+
 @numba.njit(cache=True, inline="always")
 def _r_diss(phi: float, re_t: float, k_mfix_exa: bool, ln_eps_m: float) -> float:
     """``R_diss = R0(phi) + K(phi) Re_T`` as :func:`hcsflow.kinetic.hcst.r_diss` (Wylie et al.
@@ -340,9 +345,9 @@ class PeriodicGas:
         if thermal_drag not in THERMAL_DRAG:
             raise ValueError(f"thermal_drag = {thermal_drag!r} is not allowed: must be one of "
                              f"{THERMAL_DRAG}")
-        if k_form not in hcst.K_FORMS:
+        if k_form not in CFD_DEM_K_FORMS:
             raise ValueError(f"k_form = {k_form!r} is not allowed: must be one of "
-                             f"{hcst.K_FORMS}")
+                             f"{CFD_DEM_K_FORMS}")
         if not 0.0 < eps_m < 1.0:
             raise ValueError(f"eps_m = {eps_m!r} is out of range: must be in (0, 1)")
         if kernel not in KERNELS:

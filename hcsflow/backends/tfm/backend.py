@@ -43,12 +43,15 @@ def r1_growth_rate(attrs: Any, t_star: float) -> float:
     (:func:`hcsflow.kinetic.linear_stability.simulation_growth_rate`, two-fluid gas), the larger of
     the shell's two wavenumbers ``2 pi/L*`` and ``2 pi sqrt(2)/L*`` (``R1`` sums over
     ``round(|n|) = 1``: ``|n| = 1`` and ``sqrt(2)``), with the run's ``e``, ``rho*``,
-    ``Re_T0``, ``tfm.eps_m`` and ``tfm.k_form`` (NaN for a file without those settings)."""
+    ``Re_T0``, ``tfm.eps_m``, ``tfm.k_form`` and ``tfm.gas_stress`` (NaN for a file without
+    the first two)."""
     if "tfm.eps_m" not in attrs or "tfm.k_form" not in attrs:
         return math.nan
     params = gtsh.GtshParameters(float(attrs["restitution"]), float(attrs["rho_star"]),
                                  float(attrs["re_t0"]), float(attrs["tfm.eps_m"]),
-                                 str(attrs["tfm.k_form"]))
+                                 str(attrs["tfm.k_form"]),
+                                 # files from before the setting had MFiX's gas stress
+                                 gas_stress=str(attrs.get("tfm.gas_stress", "mfix")))
     k1 = 2.0 * math.pi / float(attrs["box_length"])
     return 2.0 * max(
         linear_stability.simulation_growth_rate(k, t_star, float(attrs["phi"]), params,

@@ -18,6 +18,7 @@ sum(alpha)`` and :func:`resolved_temperature` the resolved fluctuation energy ``
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -69,7 +70,7 @@ def fields_from_particles(positions: NDArray[np.float64], velocities: NDArray[np
     if not np.all(alpha > 0.0):
         raise ValueError(
             f"the filtered solids fraction has {int(np.sum(alpha <= 0))} empty cell(s); "
-            f"use a wider filter (filter_fwhm = {fwhm}) or coarser cells"
+            f"use a wider filter (tfm.filter_width, here a FWHM of {fwhm:g} d) or coarser cells"
         )
     return InitialFields(alpha, u, theta, "particles",
                          {"n_particles": int(pos.shape[0]), "filter_fwhm": float(fwhm)})
@@ -89,6 +90,18 @@ def resolved_temperature(alpha: NDArray[np.float64], velocity: NDArray[np.float6
     return float(np.sum(w * np.sum(dev**2, axis=0)) / 3.0)
 
 
+def filter_fwhm(settings: TfmSettings) -> float:
+    """FWHM in d of the initial filter: ``tfm.filter_width`` itself (``filter_width_meaning =
+    "fwhm"``) or ``2 sqrt(2 ln 2) filter_width`` (``"sigma"``)."""
+    width = float(settings.filter_width)
+    if settings.filter_width_meaning == "fwhm":
+        return width
+    if settings.filter_width_meaning == "sigma":
+        return 2.0 * math.sqrt(2.0 * math.log(2.0)) * width
+    raise ValueError(f"tfm.filter_width_meaning = {settings.filter_width_meaning!r} is not "
+                     "allowed: must be one of ('fwhm', 'sigma')")
+
+
 def load_initial_fields(initial: str | os.PathLike[str], case: RunCase, settings: TfmSettings
                         ) -> InitialFields:
     """``"uniform"``, or a path to an initial-state file of :mod:`hcsflow.initial`, or
@@ -101,6 +114,6 @@ def load_initial_fields(initial: str | os.PathLike[str], case: RunCase, settings
 
     pos, vel, _ = load_state(case.phi, case.box_length, case.seed, case.replicate,
                              None if str(initial) == "particles" else initial)
-    fields = fields_from_particles(pos, vel, case.box_length, n, settings.filter_fwhm)
+    fields = fields_from_particles(pos, vel, case.box_length, n, filter_fwhm(settings))
     fields.attrs["initial_seed"] = int(case.seed)
     return fields

@@ -24,7 +24,7 @@ def test_compiled_beetstra_matches_theory(phi, re):
 
 @pytest.mark.parametrize("phi", [0.05, 0.2, 0.45])
 @pytest.mark.parametrize("re_t", [0.0, 0.7, 20.0])
-@pytest.mark.parametrize("k_form", ["mfix_exa", "mfix"])
+@pytest.mark.parametrize("k_form", ["mfix_exa", "sqrt_phi"])
 def test_compiled_r_diss_matches_theory(phi, re_t, k_form):
     from hcsflow.backends.cfd_dem.gas import _r_diss
 

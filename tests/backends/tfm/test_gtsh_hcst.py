@@ -18,7 +18,8 @@ from hcsflow.kinetic import hcst
 
 
 @pytest.mark.parametrize(("phi", "restitution", "re_t0", "k_form"), [
-    (0.2, 0.9, 5.0, "mfix_exa"), (0.3, 0.8, 5.0, "mfix_exa"), (0.1, 0.9, 30.0, "mfix")])
+    (0.2, 0.9, 5.0, "mfix_exa"), (0.3, 0.8, 5.0, "mfix_exa"), (0.1, 0.9, 30.0, "sqrt_phi"),
+    (0.1, 0.9, 5.0, "mfix_21_3")])
 def test_uniform_state_follows_the_hcst_closed_form(tmp_path, phi, restitution, re_t0, k_form):
     from hcsflow.output import read_run
 

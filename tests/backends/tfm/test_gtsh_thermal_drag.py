@@ -21,10 +21,10 @@ from hcsflow.case import RunCase
 from hcsflow.kinetic import hcst
 
 
-@pytest.mark.parametrize("k_form", ["mfix_exa", "mfix"])
+@pytest.mark.parametrize("k_form", ["mfix_exa", "sqrt_phi", "mfix_21_3"])
 def test_thermal_damping_is_r_diss_of_each_cell(k_form):
     case = RunCase(0.25, 0.8, 5.0, 8.0, 1.0, seed=5)
-    settings = TfmSettings(k_form=k_form, filter_fwhm=2.0)
+    settings = TfmSettings(k_form=k_form, filter_width=2.0)
     state = initial_state(load_initial_fields("particles", case, settings))
     stepper = Stepper(state.n, model_constants(case, settings), numerics(case, settings))
     clos = stepper.closures(state)

@@ -56,7 +56,8 @@ def k_form_code(k_form: str) -> int:
 @dataclass(frozen=True)
 class ModelConstants:
     """The scalars of the closures: restitution ``e``, ``rho*``, ``Re_T0``, ``eps_m``, the
-    code of the ``K(phi)`` form, whether the neighbour effect is on."""
+    code of the ``K(phi)`` form, whether the neighbour effect is on, and the gas stress
+    (:data:`hcsflow.kinetic.gtsh.GAS_STRESSES`)."""
 
     restitution: float
     rho_star: float
@@ -64,6 +65,7 @@ class ModelConstants:
     eps_m: float
     k_form_code: int
     neighbour_effect: bool
+    gas_stress: str = "volume_averaged"
 
 
 @numba.njit(cache=True)

@@ -69,7 +69,7 @@ def seeded_state(mode: str, case: RunCase, settings: TfmSettings, amplitude: flo
     k = 2.0 * math.pi / case.box_length
     x = (np.arange(n) + 0.5) * h
     params = gtsh.GtshParameters(case.restitution, case.rho_star, case.re_t0, settings.eps_m,
-                                 settings.k_form)
+                                 settings.k_form, gas_stress=settings.gas_stress)
     theta0 = float(linear_stability.hcst_theta(t_start, case.phi, params)) if t_start else 1.0
     phi = np.full((n, n, n), case.phi)
     theta = np.full((n, n, n), theta0)
@@ -127,7 +127,7 @@ def measure_mode(mode: str, case: RunCase, settings: TfmSettings, times: Sequenc
             sim["temperature"].append(_project(state.theta, np.cos(k * x)))
             sim["velocity"].append(_project(state.u_s[0], np.sin(k * (x + 0.5 * h))))
     params = gtsh.GtshParameters(case.restitution, case.rho_star, case.re_t0, settings.eps_m,
-                                 settings.k_form)
+                                 settings.k_form, gas_stress=settings.gas_stress)
     hist = linear_stability.integrate_mode(k, float(t[-1]), case.phi, params, mode,
                                            initial=seed, t_eval=t, t_start=float(t[0]))
     return ModeMeasurement(mode, k, t, {f: np.array(v) for f, v in sim.items()},

@@ -63,7 +63,9 @@ NUMERICS_ATTRS: dict[str, str] = {
         "adaptive: min(time_step, max_courant h/(|u_s| + c_s), max_courant h/|u_g|, "
         "max_diffusion_number h^2/nu_max); rejected steps (phi or Theta out of range) halved"),
     "drift_removal": "mean solids and gas velocity subtracted every drift_interval",
-    "gas_stress": "mu_g (grad u_g + grad u_g^T - (2/3) div u_g I) (MFiX's)",
+    "gas_stress": ("div(eps_g tau_g), tau_g = mu_g (grad u_g + grad u_g^T - (2/3) div u_g I), "
+                   "eps_g = 1 - phi (tfm.gas_stress volume_averaged, the default) or div(tau_g) "
+                   "(mfix, MFiX's); the run's choice is the attribute tfm.gas_stress"),
     "kinetic_theory": ("GTSH (Garzo, Tenneti, Subramaniam & Hrenya 2012), hcsflow.kinetic.gtsh; "
                        "every coefficient and gas-solid term with each cell's own phi and Theta"),
     "drag_model": "Beetstra (hcsflow.kinetic.gtsh.mean_drag_beta), slip of the previous step",
@@ -76,7 +78,8 @@ def model_constants(case: RunCase, settings: TfmSettings) -> Any:
     from hcsflow.backends.tfm.gtsh.closures import ModelConstants, k_form_code
 
     return ModelConstants(case.restitution, case.rho_star, case.re_t0, settings.eps_m,
-                          k_form_code(settings.k_form), bool(settings.neighbour_effect))
+                          k_form_code(settings.k_form), bool(settings.neighbour_effect),
+                          str(settings.gas_stress))
 
 
 def numerics(case: RunCase, settings: TfmSettings) -> Any:

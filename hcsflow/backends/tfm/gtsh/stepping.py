@@ -8,7 +8,8 @@ Units ``d``, ``rho_s``, ``T0``: gas density ``rho_g = 1/rho*``, gas viscosity
     phi (du_s/dt + u_s . grad u_s) = -phi grad p_g - grad p + div tau_s + beta (u_g - u_s),
     rho_g eps (du_g/dt + u_g . grad u_g) = -eps grad p_g + div tau_g - beta (u_g - u_s),
     tau_s = eta (grad u_s + grad u_s^T) + (lambda - 2 eta/3) (div u_s) I,
-    tau_g = mu_g (grad u_g + grad u_g^T - (2/3) (div u_g) I)   (MFiX's gas stress),
+    tau_g = eps mu_g (grad u_g + grad u_g^T - (2/3) (div u_g) I)   (volume-averaged; the
+            default ``gas_stress``), or without the ``eps`` (``gas_stress = "mfix"``, MFiX's),
 
 and the granular energy equation of :mod:`.energy`: the balance equations of
 :mod:`hcsflow.kinetic.gtsh`;
@@ -63,6 +64,7 @@ from hcsflow.backends.tfm.gtsh.projection import (
     project,
 )
 from hcsflow.backends.tfm.gtsh.state import FlowState
+from hcsflow.kinetic.gtsh import GAS_STRESSES
 
 Array = NDArray[np.float64]
 
@@ -106,6 +108,10 @@ class Stepper:
         self.rho_g = 1.0 / model.rho_star
         self.mu_g = 1.0 / (model.rho_star * model.re_t0)
         self.pressure = PressureSolver(self.n, numerics.h, numerics.tolerance)
+        if model.gas_stress not in GAS_STRESSES:
+            raise ValueError(f"gas_stress = {model.gas_stress!r} is not allowed: must be one "
+                             f"of {GAS_STRESSES}")
+        self._eps_in_stress = model.gas_stress == "volume_averaged"
         self._mu_gas = np.full((self.n,) * 3, self.mu_g)
         self._lam_gas = np.full((self.n,) * 3, -2.0 / 3.0 * self.mu_g)
 
@@ -171,6 +177,9 @@ class Stepper:
         advection(state.u_g, rho_g * (1.0 - phi_t) * state.u_g, h, work)
         rhs[:] = -work
         cell_divergence(state.u_g, h, div)
+        if self._eps_in_stress:  # the cell's eps = 1 - phi in the gas stress
+            np.multiply(1.0 - state.phi, self.mu_g, out=self._mu_gas)
+            np.multiply(self._mu_gas, -2.0 / 3.0, out=self._lam_gas)
         stress_divergence(state.u_g, self._mu_gas, self._lam_gas, div, h, work)
         rhs += work
         ug_star = state.u_g + (dt / (rho_g * eps_m)) * rhs
