@@ -142,7 +142,20 @@ def _message(err: jsonschema.ValidationError, config: dict[str, Any],
     if err.validator == "required":
         return f"config key {key!r}: {err.message}"
     return (f"config key {key!r} has value {err.instance!r}, which is not allowed: "
-            f"it must be {finite_text(err.instance)}{range_text(schema, root)}")
+            f"it must be {finite_text(err.instance)}{range_text(schema, root)}"
+            f"{_yaml_number_hint(err.instance)}")
+
+
+def _yaml_number_hint(value: Any) -> str:
+    """A hint for a number that YAML 1.1 read as a string (``1.0e12`` needs a sign: ``1.0e+12``)."""
+    if not isinstance(value, str):
+        return ""
+    try:
+        float(value)
+    except ValueError:
+        return ""
+    return (f" (YAML read {value!r} as text: write an exponent with its sign, e.g. 1.0e+12, "
+            "or unquoted digits)")
 
 
 def _normalise(config: dict[str, Any]) -> dict[str, Any]:

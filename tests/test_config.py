@@ -26,6 +26,10 @@ BAD = [
     pytest.param(_study(box_length=[8, -2]), ["box_length[1]", "-2", "> 0"], id="box"),
     pytest.param(_study(rho_star=0), ["rho_star", "0", "> 0"], id="rho-star"),
     pytest.param(_study(t_end=-5), ["t_end", "-5", "> 0"], id="t-end"),
+    # YAML 1.1 reads 1.0e12 (no exponent sign) as text
+    pytest.param(yaml.safe_load("studies: [{name: s, method: tfm, phi: 0.2, restitution: 0.9, "
+                                "re_t0: 1, box_length: 8, rho_star: 1.0e12}]"),
+                 ["rho_star", "'1.0e12'", "as text", "1.0e+12"], id="yaml-exponent"),
     pytest.param(_study(method="lbm"), ["method", "lbm", "dns", "cfd_dem", "tfm"], id="method"),
     pytest.param(_study(restitutoin=[0.9]), ["restitutoin", "did you mean 'restitution'"],
                  id="misspelt-study-key"),
