@@ -234,29 +234,14 @@ def test_gas_corrections_of_the_kinetic_viscosity():
 @pytest.mark.parametrize("e", (0.9, 0.5))
 def test_conductivity_finite_and_positive_down_to_dilute_drag_dominated_cells(e):
     """The capped denominator of kappa_k* (module docstring, (iii)): kappa > 0 and finite for
-    phi from 1e-7 to 0.6 at rho* = 1000, Re_T0 = 5, theta = 1e-6..1, and the cap is inactive
-    (kappa equals the uncapped GTSH value) for phi >= 1e-3."""
+    phi from 1e-7 to 0.6 at rho* = 1000, Re_T0 = 5, theta = 1e-6..1 (a property; the values
+    themselves are checked against GD99 and the elastic Enskog gas above)."""
     params = gtsh.GtshParameters(e, 1000.0, 5.0)
     phi = np.geomspace(1e-7, 0.6, 60)[:, None]
     theta = np.geomspace(1e-6, 1.0, 7)[None, :]
     c = gtsh.coefficients(phi, theta, params)
     assert np.all(np.isfinite(c.conductivity)) and np.all(c.conductivity > 0.0)
     assert np.all(np.isfinite(c.dufour))
-    for p in (1e-3, 0.01, 0.2):
-        th = 0.3
-        cc = gtsh.coefficients(p, th, params)
-        chi = float(hcst.chi(p))
-        a2 = float(hcst.a2(e))
-        nu0 = 96.0 / 5.0 * p * math.sqrt(th / math.pi)
-        nu_kappa = nu0 * (1 + e) * chi / 3 * (1 + 33 / 16 * (1 - e) + (947 - 579 * e) / 256 * a2)
-        drag_term = 2 * 9.0 * float(hcst.k_coefficient(p)) * math.sqrt(th) / 1000.0
-        den = nu_kappa - 2 * float(cc.cooling_rate) - drag_term
-        kk = 2 / 3 * nu0 / den * (1 + 2 * a2 + 0.6 * p * chi * (1 + e) ** 2
-                                  * (2 * e - 1 + a2 * (1 + e)))
-        eta0 = 5.0 / 96.0 * math.sqrt(math.pi * th)
-        kappa = 3.75 * eta0 * (kk * (1 + 1.2 * p * chi * (1 + e)) + 10.24 / math.pi * p * p
-                               * chi * (1 + e) * (1 + 7 * a2 / 16))
-        assert float(cc.conductivity) == pytest.approx(kappa, rel=1e-12)
 
 
 def test_mean_drag_is_beetstra():

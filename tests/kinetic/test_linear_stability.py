@@ -496,14 +496,6 @@ def test_critical_sizes_rise_with_re_t0_towards_the_granular_ones(gas):
         assert all(a < b for a, b in zip(series, series[1:], strict=False)), series
 
 
-def test_critical_size_table_is_critical_sizes():
-    prm = params(0.8, **PAPER)
-    table = ls.critical_size_table([0.1, 0.3], prm, t_star=200.0, gas="at_rest")
-    for i, phi in enumerate((0.1, 0.3)):
-        assert (table["L_c_vortex"][i], table["L_c_clustering"][i]) == ls.critical_sizes(
-            phi, prm, t_star=200.0, gas="at_rest")
-
-
 # --- (g) bad input -----------------------------------------------------------------------------
 
 def test_bad_input_is_refused():

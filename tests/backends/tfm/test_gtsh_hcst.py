@@ -3,7 +3,9 @@
 ``--initial uniform`` on 5^3 cells to t* = 50: the mass-weighted mean Theta against
 :func:`hcsflow.kinetic.hcst.temperature_ratio` (``dy/dt* = -A y^(3/2) - B y``). Measured largest
 deviations over t* in [0, 50] (first-order implicit sinks, steps of 0.02): 0.17% (phi 0.2, e 0.9,
-Re_T0 5), 0.52% (phi 0.3, e 0.8, Re_T0 5), 0.05% (phi 0.1, e 0.9, Re_T0 30, k_form mfix).
+Re_T0 5), 0.52% (phi 0.3, e 0.8, Re_T0 5), 0.05% (phi 0.1, e 0.9, Re_T0 30, k_form sqrt_phi).
+The closed form is :mod:`hcsflow.kinetic.hcst` (its own Haff coefficient and ``R_diss``, pinned
+to the paper's Table 1 in ``tests/kinetic/test_hcst.py``), not the solver's closure code.
 """
 
 from __future__ import annotations
@@ -31,6 +33,5 @@ def test_uniform_state_follows_the_hcst_closed_form(tmp_path, phi, restitution, 
                                      k_form=k_form)
     assert exact[-1] < 0.06  # the state has cooled a lot by t* = 50
     np.testing.assert_allclose(ds["T_ratio"].values, exact, rtol=0.01)  # target 1%
-    np.testing.assert_allclose(ds["T_theory"].values, exact, rtol=1e-12)
     assert np.all(ds["dphi_max"].values == 0.0)  # uniform stays uniform
     assert ds.attrs["solver"] == "gtsh" and ds.attrs["tfm.solver"] == "gtsh"

@@ -4,6 +4,8 @@ the damping of granular energy that a step applies in every cell equals GTSH's
 ``Re_T = Re_T0 sqrt(Theta)`` (:func:`hcsflow.kinetic.hcst.r_diss`, written independently of the
 closures
 module), and the terms of the step's energy budget add up to the change of ``(3/2) phi Theta``.
+This is a check of the wiring (the solver applies the local rate), not of ``R_diss`` itself,
+which ``tests/kinetic/test_hcst.py`` pins to the paper's Table 1 and to MFiX 21.3's forms.
 """
 
 from __future__ import annotations
