@@ -297,6 +297,17 @@ def test_frozen_time_reproduces_table1_re5_column(phi, restitution):
     assert hcst.frozen_time(phi, restitution, 5.0) == pytest.approx(printed, abs=0.5)
 
 
+@pytest.mark.parametrize("restitution", (0.9, 0.8))
+def test_table1_is_not_the_thermal_drag_of_mfix_21_3(restitution):
+    """MFiX 21.3's R_diss (K = 0, dilute R0 at phi <= 0.1) does not give the paper's Table 1 at
+    phi 0.1 (measured 484 and 392 against the printed 353 and 296): the paper's HCSt used a
+    thermal drag with K Re_T; at phi 0.2, where the full R0 applies, it misses by 1-2%."""
+    printed = TABLE1_RE5[(0.1, restitution)]
+    assert hcst.frozen_time(0.1, restitution, 5.0, k_form="mfix_21_3") > 1.3 * printed
+    assert hcst.frozen_time(0.2, restitution, 5.0, k_form="mfix_21_3") == pytest.approx(
+        TABLE1_RE5[(0.2, restitution)], rel=0.025)
+
+
 def test_frozen_time_reaches_frozen_reynolds():
     phi, e, re = 0.3, 0.8, 10.0
     t_inf = hcst.frozen_time(phi, e, re)
