@@ -38,7 +38,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # the methods
     ("hcsflow.backends.dns", "hcsflow.backends.cfd_dem", "hcsflow.backends.tfm"),
     # criteria over runs: verdicts, L*_c(t*), tables; Table 1
-    ("hcsflow.criteria.assess", "hcsflow.criteria.time_dependence", "hcsflow.criteria.tables",
+    ("hcsflow.criteria.verdicts", "hcsflow.criteria.time_dependence", "hcsflow.criteria.tables",
      "hcsflow.tables"),
     # configs, cost, the run command, figures
     ("hcsflow.config", "hcsflow.estimate", "hcsflow.run", "hcsflow.figures"),
@@ -171,7 +171,29 @@ def test_lower_modules_load_alone(module: str) -> None:
     import sys
 
     code = (f"import sys, {module}; bad = [m for m in sys.modules if m in "
-            "('hcsflow.config', 'hcsflow.criteria.assess', 'hcsflow.output')]; print(bad)")
+            "('hcsflow.config', 'hcsflow.criteria.verdicts', 'hcsflow.output')]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True).stdout.strip()
+    assert out == "[]"
+
+
+@pytest.mark.parametrize("package", ["hcsflow.criteria", "hcsflow.figures"])
+def test_lazy_names_are_not_hidden_by_their_modules(package: str) -> None:
+    """A lazily exported name stays the object it names after every submodule of the package
+    has been imported first (a name equal to a module's would then be the module: the bug that
+    made ``from hcsflow.criteria import assess`` a module after the figures' tests ran)."""
+    import importlib
+    import pkgutil
+    import subprocess
+    import sys
+
+    pkg = importlib.import_module(package)
+    subs = [m.name for m in pkgutil.iter_modules(pkg.__path__)]
+    assert not set(getattr(pkg, "_EXPORTS", {})) & set(subs)
+    code = (f"import importlib, types, {package} as p\n"
+            f"for m in {subs!r}: importlib.import_module('{package}.' + m)\n"
+            "bad = [n for n in getattr(p, '_EXPORTS', {}) if isinstance(getattr(p, n), "
+            "types.ModuleType)]\nprint(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300, check=True).stdout.strip()
     assert out == "[]"

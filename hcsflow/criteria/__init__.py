@@ -4,8 +4,9 @@ Modules: :mod:`.options` (spectrum variant, rules, thresholds), :mod:`.series` (
 ratios of one series), :mod:`.rules` (the criterion objects the backends hold),
 :mod:`.critical_size` (``L*_c`` and its error bar), :mod:`.survival` (onset-time
 distributions: the Kaplan-Meier fraction clustered, the fraction rule and its bootstrap
-interval), :mod:`.growth` (growth rates of ``R1`` and ``P1``), :mod:`.assess` (verdicts),
-:mod:`.time_dependence` (``L*_c(t*)``, the onset tables) and :mod:`.tables` (the files).
+interval), :mod:`.growth` (growth rates of ``R1`` and ``P1``), :mod:`.verdicts`
+(:func:`assess`, the verdicts), :mod:`.time_dependence` (``L*_c(t*)``, the onset tables)
+and :mod:`.tables` (the files).
 
 Input: the run files (:mod:`hcsflow.output`) of one condition ``(method, phi, restitution, re_t0,
 rho_star)``, every box size ``L* = box_length`` and its replicates. Output: per size, stable or
@@ -75,20 +76,22 @@ import importlib
 from typing import Any
 
 # A name that is also a module of this package is bound here, so that importing the module
-# (which sets the package's attribute to it) cannot hide the function.
+# (which sets the package's attribute to it) cannot hide the function. A lazily exported name
+# must not be a module's name: importing that module first would bind the package's attribute
+# to the module and the function would never be looked up (why assess lives in .verdicts).
 from hcsflow.criteria.critical_size import CONVENTIONS as CONVENTIONS
 from hcsflow.criteria.critical_size import STATUSES as STATUSES
 from hcsflow.criteria.critical_size import critical_size as critical_size
 
 #: Name -> the module (of this package) that defines it. Imported on first use, so that the
 #: lower modules (:mod:`.options`, :mod:`.series`, :mod:`.rules`, which the backends' protocol
-#: uses) load without the upper ones (:mod:`.assess` and what follows it read the backend
+#: uses) load without the upper ones (:mod:`.verdicts` and what follows it read the backend
 #: registry): no import cycle through this package.
 _EXPORTS: dict[str, str] = {
-    "CriterionResult": "assess",
-    "assess": "assess",
-    "assess_many": "assess",
-    "assess_tables": "assess",
+    "CriterionResult": "verdicts",
+    "assess": "verdicts",
+    "assess_many": "verdicts",
+    "assess_tables": "verdicts",
     "MOMENTUM_PARTS": "options",
     "OPTION_COLUMNS": "options",
     "REPLICATE_RULES": "options",

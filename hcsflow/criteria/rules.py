@@ -3,7 +3,7 @@
 A criterion says what makes one series (a replicate, or the replicate mean) unstable, which
 time rules apply to it, the paper's time and replicate rule for its method, the error-bar
 convention of ``L*_c`` and the run variables it needs. The assessment
-(:mod:`hcsflow.criteria.assess`) asks the runs' backend for its criterion and has no branch on
+(:mod:`hcsflow.criteria.verdicts`) asks the runs' backend for its criterion and has no branch on
 the method.
 
 - :class:`RatioCriterion` (particle methods, paper: DNS and CFD-DEM): the clustering ratio
@@ -28,7 +28,7 @@ from hcsflow.spectra import variant_definition
 
 
 class Criterion(Protocol):
-    """The interface :mod:`hcsflow.criteria.assess` uses (see the module doc)."""
+    """The interface :mod:`hcsflow.criteria.verdicts` uses (see the module doc)."""
 
     paper_rules: Mapping[str, str]
     time_rules: tuple[str, ...]

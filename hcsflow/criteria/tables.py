@@ -12,8 +12,8 @@ import xarray as xr
 
 from hcsflow._atomic import atomic_path, write_netcdf
 from hcsflow.criteria import time_dependence
-from hcsflow.criteria.assess import assess_tables
 from hcsflow.criteria.options import OPTION_COLUMNS
+from hcsflow.criteria.verdicts import assess_tables
 from hcsflow.provenance import netcdf_attrs, software_versions
 
 

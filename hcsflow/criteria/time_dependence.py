@@ -3,7 +3,7 @@ onset-time distributions behind it.
 
 The paper judges every size at one time (``t* = 200``) and finds that ``L*_c`` depends on that
 choice. :func:`critical_size_time` judges the runs of a condition at every output time ``t*``
-from the first to ``t_end``, each exactly as :func:`hcsflow.criteria.assess` would with
+from the first to ``t_end``, each exactly as :func:`hcsflow.criteria.verdicts` would with
 ``t_end = t*`` (the configured rule, any of ``any``, ``mean``, ``fraction``), and returns
 ``L*_c(t*)`` with its bounds (paper rules) or its bootstrap interval (fraction rule). The table
 is a step function: a row is written where a value changes, and holds until the next row (the
@@ -26,7 +26,6 @@ import pandas as pd
 import xarray as xr
 
 from hcsflow.backends import BACKENDS
-from hcsflow.criteria.assess import check_runs, runs_by_size
 from hcsflow.criteria.critical_size import critical_size
 from hcsflow.criteria.options import OPTION_COLUMNS, CriteriaOptions, options_record
 from hcsflow.criteria.series import (
@@ -36,6 +35,7 @@ from hcsflow.criteria.series import (
     replicate_series,
 )
 from hcsflow.criteria.survival import Onsets, fraction_critical_size, fraction_summary, kaplan_meier
+from hcsflow.criteria.verdicts import check_runs, runs_by_size
 
 #: Columns of an ``L*_c(t*)`` table, after the condition and before the options.
 TIME_COLUMNS: tuple[str, ...] = ("t_star", "critical_size", "lower", "upper", "status",
@@ -90,7 +90,7 @@ def critical_size_time(runs: Sequence[xr.Dataset], t_end: float = 200.0, **optio
                        ) -> pd.DataFrame:
     """``L*_c(t*)`` of one condition under the options' rule (module doc).
 
-    ``options`` as for :func:`hcsflow.criteria.assess` (its ``replicate_rule`` the rule).
+    ``options`` as for :func:`hcsflow.criteria.verdicts` (its ``replicate_rule`` the rule).
     Columns :data:`TIME_COLUMNS`:
     ``critical_size``, ``lower``, ``upper`` (``d``) and ``status`` as in the critical-size
     table at ``t_end = t_star``; ``interval`` says what the bounds are.

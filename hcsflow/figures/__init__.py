@@ -12,7 +12,8 @@ figure kind:
   ``L*``) from the stability tables;
 - :mod:`.stability`: the linear-theory ``L*_c`` (vortex, clustering) against phi at ``t* = 0``
   and a decision time, with simulated ``L*_c`` overlaid (``linear_stability_figure``);
-- :mod:`.diagnostics`: the time series of every size of one condition (``diagnostics``);
+- :mod:`.diagnostics`: the time series of every size of one condition (its ``diagnostics``,
+  imported from the module: a lazy name equal to a module's would be hidden by it);
 - :mod:`.snapshot`: the 3D picture of a final state (``snapshot_picture``, pyvista off-screen)
   and its VTK file for ParaView;
 - :mod:`.cli`: ``register_cli``, the ``hcsflow figure`` subcommands.
@@ -36,7 +37,6 @@ _EXPORTS: dict[str, str] = {
     "critical_size_time_figure": "critical_size_time",
     "fig3_onset_times": "onset_times",
     "linear_stability_figure": "stability",
-    "diagnostics": "diagnostics",
     "diagnostics_dataset": "diagnostics",
     "local_solids_fraction": "snapshot",
     "snapshot_picture": "snapshot",

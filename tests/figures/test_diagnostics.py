@@ -7,7 +7,7 @@ import pytest
 import xarray as xr
 
 from hcsflow.cli import main
-from hcsflow.figures import diagnostics
+from hcsflow.figures.diagnostics import diagnostics
 from hcsflow.kinetic import hcst
 from hcsflow.output import write_run
 from tests.figures.synthetic import make_run
