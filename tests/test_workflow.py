@@ -189,3 +189,28 @@ def test_report_opens_in_chromium_with_every_figure(report, tmp_path):
     assert len(dom) > 10000
     for name in (*FIGURES, "table1.csv", "dem_tiny_stability.csv", "tfm_tiny_critical_size.csv"):
         assert name in dom, name
+
+
+def test_a_sensitivity_study_of_the_same_condition_is_left_out_of_the_figures(repo, python,
+                                                                              tmp_path):
+    """Two studies of one condition (a setting changed in the second): both get their tables,
+    the figures draw the first only (they show one L*_c per condition; before, the figure
+    rules stopped on the repeated condition after every run had finished)."""
+    cfg = {"studies": [
+        {"name": "base", "method": "tfm", "phi": 0.2, "restitution": 0.9, "re_t0": 5,
+         "box_length": [7], "replicates": 1, "t_end": 1.0},
+        {"name": "variant", "method": "tfm", "phi": 0.2, "restitution": 0.9, "re_t0": 5,
+         "box_length": [7], "replicates": 1, "t_end": 1.0,
+         "settings": {"filter_width_meaning": "sigma"}},
+    ], "figures": {"fig1": {"restitution": [0.9]}, "fig2": {"phi": [0.2], "restitution": [0.9]},
+                   "fig3": {"phi": 0.2, "restitution": 0.9, "re_t0": 5}}}
+    cfgfile = tmp_path / "two.yaml"
+    cfgfile.write_text(yaml.safe_dump(cfg))
+    proc = _snakemake(repo, python, tmp_path, "all", "-n", "-p", "--configfile", str(cfgfile),
+                      timeout=300)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-3000:]
+    assert "results/tables/variant_critical_size.csv" in out  # its tables are made
+    figure = [line for line in out.splitlines() if "figure stability" in line]
+    assert figure and "base_critical_size.csv" in figure[0]
+    assert "variant_critical_size.csv" not in figure[0]

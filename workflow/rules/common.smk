@@ -154,8 +154,22 @@ def studies_text(keep=lambda study: True):
     return " ".join(lines)
 
 
+def _figure_studies():
+    """The studies the figures draw: each condition (method, phi, e, Re_T0, rho*) once, from
+    the first study that runs it; a later study of the same condition (a sensitivity study)
+    keeps its tables but is left out of the figures, which show one L*_c per condition."""
+    seen, keep = set(), []
+    for name, study in STUDIES.items():
+        conditions = {(c.method, c.phi, c.restitution, c.re_t0, c.rho_star)
+                      for c in iter_cases(study)}
+        if not conditions & seen:
+            keep.append(name)
+        seen |= conditions
+    return keep
+
+
 def critical_size_tables():
-    return [f"results/tables/{name}_critical_size.csv" for name in STUDIES]
+    return [f"results/tables/{name}_critical_size.csv" for name in _figure_studies()]
 
 
 def critical_size_time_tables():
