@@ -193,15 +193,18 @@ def test_report_opens_in_chromium_with_every_figure(report, tmp_path):
 
 def test_a_sensitivity_study_of_the_same_condition_is_left_out_of_the_figures(repo, python,
                                                                               tmp_path):
-    """Two studies of one condition (a setting changed in the second): both get their tables,
-    the figures draw the first only (they show one L*_c per condition; before, the figure
-    rules stopped on the repeated condition after every run had finished)."""
+    """Two studies of one condition (a setting changed in the second) and one at another rho*
+    (the gas off): all get their tables, the figures draw the first only (they show one L*_c
+    per condition and one rho*; before, the figure rules stopped on the repeated condition or
+    the second rho* after every run had finished)."""
     cfg = {"studies": [
         {"name": "base", "method": "tfm", "phi": 0.2, "restitution": 0.9, "re_t0": 5,
          "box_length": [7], "replicates": 1, "t_end": 1.0},
         {"name": "variant", "method": "tfm", "phi": 0.2, "restitution": 0.9, "re_t0": 5,
          "box_length": [7], "replicates": 1, "t_end": 1.0,
          "settings": {"filter_width_meaning": "sigma"}},
+        {"name": "gas_off", "method": "tfm", "phi": 0.2, "restitution": 0.9, "re_t0": 1,
+         "rho_star": 1.0e12, "box_length": [7], "replicates": 1, "t_end": 1.0},
     ], "figures": {"fig1": {"restitution": [0.9]}, "fig2": {"phi": [0.2], "restitution": [0.9]},
                    "fig3": {"phi": 0.2, "restitution": 0.9, "re_t0": 5}}}
     cfgfile = tmp_path / "two.yaml"
@@ -214,3 +217,5 @@ def test_a_sensitivity_study_of_the_same_condition_is_left_out_of_the_figures(re
     figure = [line for line in out.splitlines() if "figure stability" in line]
     assert figure and "base_critical_size.csv" in figure[0]
     assert "variant_critical_size.csv" not in figure[0]
+    assert "gas_off_critical_size.csv" not in figure[0]  # another rho*: its tables only
+    assert "results/tables/gas_off_critical_size.csv" in out

@@ -156,13 +156,17 @@ def studies_text(keep=lambda study: True):
 
 def _figure_studies():
     """The studies the figures draw: each condition (method, phi, e, Re_T0, rho*) once, from
-    the first study that runs it; a later study of the same condition (a sensitivity study)
-    keeps its tables but is left out of the figures, which show one L*_c per condition."""
+    the first study that runs it, and only at the first study's rho* (a figure shows one
+    density ratio); a later study of the same condition (a sensitivity study) or of another
+    rho* (a gas-off limit) keeps its tables but is left out of the figures."""
     seen, keep = set(), []
+    rho_star = None
     for name, study in STUDIES.items():
-        conditions = {(c.method, c.phi, c.restitution, c.re_t0, c.rho_star)
-                      for c in iter_cases(study)}
-        if not conditions & seen:
+        cases = list(iter_cases(study))
+        conditions = {(c.method, c.phi, c.restitution, c.re_t0, c.rho_star) for c in cases}
+        rhos = {c.rho_star for c in cases}
+        rho_star = next(iter(rhos)) if rho_star is None else rho_star
+        if not conditions & seen and rhos == {rho_star}:
             keep.append(name)
         seen |= conditions
     return keep
