@@ -34,8 +34,9 @@ the drag is in its Stokes regime.
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -101,3 +102,49 @@ def record(method: str, mode: str, phi: float, box_length: float, wavelength: fl
             "wavelength": float(wavelength), "settings": dict(settings),
             "power_ratio": float(power_ratio),
             "continuum_ratio": continuum_ratio(mode, phi, wavelength, pressure_force), **extra}
+
+
+# --- the two validate commands (``cfd-dem-modes``, ``dns-modes``) -------------------------------
+
+#: Defaults of both commands: a box the CPU solves in minutes, phi of the paper's CFD-DEM point
+#: and a denser one.
+PHIS = (0.1, 0.3)
+BOX_LENGTH = 12.0
+
+
+def add_cli_arguments(parser: Any) -> None:
+    """The arguments both commands share: ``--phi``, ``--box-length``, ``--wavelength``,
+    ``--seed``, ``--json``."""
+    parser.add_argument("--phi", type=float, nargs="+", default=list(PHIS))
+    parser.add_argument("--box-length", type=float, default=BOX_LENGTH)
+    parser.add_argument("--wavelength", type=float, nargs="+", default=None,
+                        help="in d, dividing --box-length (default L* and L*/3)")
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--json", action="store_true")
+
+
+def cli_wavelengths(args: Any) -> list[float]:
+    """Check ``--phi`` and ``--box-length`` against the schema's ranges and return the
+    wavelengths (``--wavelength``, or ``L*`` and ``L*/3``), each checked by
+    :func:`check_mode`."""
+    from hcsflow.schema import check_value
+
+    for phi in args.phi:
+        check_value("phi", phi, "--phi")
+    check_value("box_length", args.box_length, "--box-length")
+    wavelengths = list(args.wavelength or [args.box_length, args.box_length / 3.0])
+    for wl in wavelengths:
+        check_mode("shear", args.box_length, wl)
+    return wavelengths
+
+
+def print_records(records: Sequence[Mapping[str, Any]], as_json: bool,
+                  extra: Callable[[Mapping[str, Any]], str] = lambda r: "") -> None:
+    """One JSON list (``as_json``), or a line per record (``extra`` appends to each)."""
+    if as_json:
+        print(json.dumps(list(records)))
+        return
+    for r in records:
+        print(f"{r['mode']:10s} phi {r['phi']:.3f} L* {r['box_length']:g} lambda "
+              f"{r['wavelength']:g}: P/P_rest {r['power_ratio']:.4f} (continuum "
+              f"{r['continuum_ratio']:.4f}), {r['steps']} steps{extra(r)}")

@@ -12,7 +12,6 @@ do not move, so only the coupling is measured.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -24,10 +23,9 @@ from hcsflow.backends.cfd_dem.gas import PeriodicGas, gas_properties, grid_cells
 from hcsflow.dem import dem_parameters
 from hcsflow.initial import initial_state_dataset
 
-#: Default conditions: the paper's CFD-DEM point's phi and a denser one, the box of
-#: hcsflow validate dns-modes (so that the two compare), wavelengths L*/1 and L*/3.
-PHIS = (0.1, 0.3)
-BOX_LENGTH = 12.0
+#: Default gas (the paper's CFD-DEM point); phi, box and wavelengths default as in
+#: hcsflow validate dns-modes (:data:`hcsflow.modes.PHIS`, :data:`hcsflow.modes.BOX_LENGTH`),
+#: so that the two compare.
 RE_T0, RHO_STAR = 5.0, 1000.0
 
 
@@ -91,27 +89,15 @@ def run_all(phis: Sequence[float], box_length: float, wavelengths: Sequence[floa
 
 def _cli(args: argparse.Namespace) -> int:
     from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
-    from hcsflow.schema import check_value
 
-    for phi in args.phi:
-        check_value("phi", phi, "--phi")
-    check_value("box_length", args.box_length, "--box-length")
+    wavelengths = modes.cli_wavelengths(args)
     overrides = {k: getattr(args, k) for k in ("cell_size", "kernel", "kernel_width")
                  if getattr(args, k) is not None}
     if args.no_pressure_force:
         overrides["pressure_force"] = False
     settings = CFDDEMSettings.from_mapping(overrides)
-    wavelengths = args.wavelength or [args.box_length, args.box_length / 3.0]
-    for wl in wavelengths:
-        modes.check_mode("shear", args.box_length, wl)
     out = run_all(args.phi, args.box_length, wavelengths, settings, seed=args.seed)
-    if args.json:
-        print(json.dumps(out))
-    else:
-        for r in out:
-            print(f"{r['mode']:10s} phi {r['phi']:.3f} L* {r['box_length']:g} lambda "
-                  f"{r['wavelength']:g}: P/P_rest {r['power_ratio']:.4f} (continuum "
-                  f"{r['continuum_ratio']:.4f}), {r['steps']} steps")
+    modes.print_records(out, args.json)
     return 0
 
 
@@ -122,14 +108,9 @@ def add_validate_parser(validate: Any) -> None:
         "velocity mode; the CFD-DEM gas run to steady state; the power it takes relative to the "
         "same particles in gas at rest (Beetstra), beside the two-fluid continuum value "
         "(hcsflow.modes). One JSON list of records with --json.")
-    p.add_argument("--phi", type=float, nargs="+", default=list(PHIS))
-    p.add_argument("--box-length", type=float, default=BOX_LENGTH)
-    p.add_argument("--wavelength", type=float, nargs="+", default=None,
-                   help="in d, dividing --box-length (default L* and L*/3)")
+    modes.add_cli_arguments(p)
     p.add_argument("--cell-size", type=float, default=None)
     p.add_argument("--kernel", choices=["trilinear", "gaussian"], default=None)
     p.add_argument("--kernel-width", type=float, default=None)
     p.add_argument("--no-pressure-force", action="store_true")
-    p.add_argument("--seed", type=int, default=2026)
-    p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cli)

@@ -18,7 +18,6 @@ Mach 1e-4), the flow is Stokes flow.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -31,9 +30,7 @@ from hcsflow.backends.dns.radius import run_radii
 from hcsflow.backends.dns.solver import Simulation
 from hcsflow.initial import initial_state_dataset
 
-#: Defaults: a box the CPU solves in minutes, phi of the paper's CFD-DEM point and a denser one.
-PHIS = (0.1, 0.3)
-BOX_LENGTH = 12.0
+#: Default resolution (phi and the box: :data:`hcsflow.modes.PHIS`, `BOX_LENGTH`).
 RESOLUTION = 6
 NU = 1.0 / 6.0
 #: Lattice velocity of the mode's amplitude.
@@ -99,24 +96,13 @@ def run_all(phis: Sequence[float], box_length: float, wavelengths: Sequence[floa
 
 
 def _cli(args: argparse.Namespace) -> int:
-    from hcsflow.schema import check_setting, check_value
+    from hcsflow.schema import check_setting
 
-    for phi in args.phi:
-        check_value("phi", phi, "--phi")
-    check_value("box_length", args.box_length, "--box-length")
+    wavelengths = modes.cli_wavelengths(args)
     check_setting("dns", "resolution", args.resolution, "--resolution")
-    wavelengths = args.wavelength or [args.box_length, args.box_length / 3.0]
-    for wl in wavelengths:
-        modes.check_mode("shear", args.box_length, wl)
     out = run_all(args.phi, args.box_length, wavelengths, resolution=args.resolution,
                   seed=args.seed)
-    if args.json:
-        print(json.dumps(out))
-    else:
-        for r in out:
-            print(f"{r['mode']:10s} phi {r['phi']:.3f} L* {r['box_length']:g} lambda "
-                  f"{r['wavelength']:g}: P/P_rest {r['power_ratio']:.4f} (continuum "
-                  f"{r['continuum_ratio']:.4f}), {r['steps']} steps, {r['seconds']:.0f} s")
+    modes.print_records(out, args.json, lambda r: f", {r['seconds']:.0f} s")
     return 0
 
 
@@ -127,11 +113,6 @@ def add_validate_parser(validate: Any) -> None:
         "velocity mode as moving walls; the lattice-Boltzmann fluid run to steady state; the "
         "power it takes relative to the same spheres in fluid at rest (Beetstra), beside the "
         "two-fluid continuum value (hcsflow.modes). One JSON list of records with --json.")
-    p.add_argument("--phi", type=float, nargs="+", default=list(PHIS))
-    p.add_argument("--box-length", type=float, default=BOX_LENGTH)
-    p.add_argument("--wavelength", type=float, nargs="+", default=None,
-                   help="in d, dividing --box-length (default L* and L*/3)")
+    modes.add_cli_arguments(p)
     p.add_argument("--resolution", type=int, default=RESOLUTION, help="nodes per d")
-    p.add_argument("--seed", type=int, default=2026)
-    p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cli)
