@@ -134,6 +134,13 @@ COEFFICIENTS: tuple[str, ...] = (
 #: it (MFiX's gas stress).
 GAS_STRESSES: tuple[str, ...] = ("volume_averaged", "mfix")
 
+
+def check_gas_stress(gas_stress: str) -> None:
+    """Raise ValueError naming ``gas_stress`` unless it is one of :data:`GAS_STRESSES`."""
+    if gas_stress not in GAS_STRESSES:
+        raise ValueError(f"gas_stress = {gas_stress!r} is not allowed: must be one of "
+                         f"{GAS_STRESSES}")
+
 #: Integer codes of the ``K(phi)`` forms (:data:`hcsflow.kinetic.hcst.K_FORMS`) for the numba
 #: kernels.
 K_FORM_CODES: dict[str, int] = {"mfix_exa": 0, "sqrt_phi": 1, "mfix_21_3": 2}
@@ -417,9 +424,7 @@ class GtshParameters:
         if self.k_form not in K_FORM_CODES:
             raise ValueError(f"k_form = {self.k_form!r} is not allowed: must be one of "
                              f"{tuple(K_FORM_CODES)}")
-        if self.gas_stress not in GAS_STRESSES:
-            raise ValueError(f"gas_stress = {self.gas_stress!r} is not allowed: must be one of "
-                             f"{GAS_STRESSES}")
+        check_gas_stress(self.gas_stress)
 
     @property
     def k_form_code(self) -> int:

@@ -18,7 +18,6 @@ sum(alpha)`` and :func:`resolved_temperature` the resolved fluctuation energy ``
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -92,14 +91,11 @@ def resolved_temperature(alpha: NDArray[np.float64], velocity: NDArray[np.float6
 
 def filter_fwhm(settings: TfmSettings) -> float:
     """FWHM in d of the initial filter: ``tfm.filter_width`` itself (``filter_width_meaning =
-    "fwhm"``) or ``2 sqrt(2 ln 2) filter_width`` (``"sigma"``)."""
+    "fwhm"``) or ``2 sqrt(2 ln 2) filter_width`` (``"sigma"``; the settings allow no other)."""
+    from hcsflow.backends.tfm.filter import sigma_to_fwhm
+
     width = float(settings.filter_width)
-    if settings.filter_width_meaning == "fwhm":
-        return width
-    if settings.filter_width_meaning == "sigma":
-        return 2.0 * math.sqrt(2.0 * math.log(2.0)) * width
-    raise ValueError(f"tfm.filter_width_meaning = {settings.filter_width_meaning!r} is not "
-                     "allowed: must be one of ('fwhm', 'sigma')")
+    return width if settings.filter_width_meaning == "fwhm" else sigma_to_fwhm(width)
 
 
 def load_initial_fields(initial: str | os.PathLike[str], case: RunCase, settings: TfmSettings

@@ -153,6 +153,12 @@ def fwhm_to_sigma(fwhm: float) -> float:
     return fwhm / (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
+def sigma_to_fwhm(sigma: float) -> float:
+    """Full width at half maximum of a Gaussian of standard deviation ``sigma`` (the inverse of
+    :func:`fwhm_to_sigma`)."""
+    return sigma / fwhm_to_sigma(1.0)
+
+
 def filter_to_grid(
     positions: ArrayLike,
     velocities: ArrayLike,

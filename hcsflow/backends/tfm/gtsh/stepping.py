@@ -64,7 +64,7 @@ from hcsflow.backends.tfm.gtsh.projection import (
     project,
 )
 from hcsflow.backends.tfm.gtsh.state import FlowState
-from hcsflow.kinetic.gtsh import GAS_STRESSES
+from hcsflow.kinetic.gtsh import check_gas_stress
 
 Array = NDArray[np.float64]
 
@@ -108,9 +108,7 @@ class Stepper:
         self.rho_g = 1.0 / model.rho_star
         self.mu_g = 1.0 / (model.rho_star * model.re_t0)
         self.pressure = PressureSolver(self.n, numerics.h, numerics.tolerance)
-        if model.gas_stress not in GAS_STRESSES:
-            raise ValueError(f"gas_stress = {model.gas_stress!r} is not allowed: must be one "
-                             f"of {GAS_STRESSES}")
+        check_gas_stress(model.gas_stress)
         self._eps_in_stress = model.gas_stress == "volume_averaged"
         self._mu_gas = np.full((self.n,) * 3, self.mu_g)
         self._lam_gas = np.full((self.n,) * 3, -2.0 / 3.0 * self.mu_g)
