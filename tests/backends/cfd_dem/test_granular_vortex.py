@@ -58,6 +58,9 @@ def _growth(ds, t: float) -> float:
 
 
 def test_theory_puts_the_granular_vortex_size_between_the_boxes():
+    """The precondition of the DEM test below (the boxes of 6 and 10 d straddle the theory's
+    size), not a check of the theory: that is Garzo (2005) in
+    ``tests/kinetic/test_linear_stability.py`` and the DEM test itself."""
     params = gtsh.GtshParameters(E, 1e12, 1.0)
     assert ls.critical_sizes(PHI, params, theta=1.0)[0] == pytest.approx(6.85, abs=0.01)
 
