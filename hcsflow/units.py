@@ -9,6 +9,7 @@ and ``sqrt(T0)``, and every other scale follows (``time = d/sqrt(T0)``, ``mass =
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -21,6 +22,19 @@ T_STAR_UNITS = "d/sqrt(T0)"
 #: Relative tolerance by which the last output time may fall short of ``t_end`` (float round-off
 #: of accumulated time steps; anything larger means the run did not reach its end).
 T_END_RTOL = 1e-9
+
+
+def fwhm_to_sigma(fwhm: float) -> float:
+    """Standard deviation of a Gaussian of full width at half maximum ``fwhm``:
+    ``sigma = fwhm / (2 sqrt(2 ln 2))`` (same units; the kernels of both particle-to-grid
+    filters, :mod:`hcsflow.backends.tfm.filter` and :mod:`hcsflow.backends.cfd_dem.gas`)."""
+    return fwhm / (2.0 * math.sqrt(2.0 * math.log(2.0)))
+
+
+def sigma_to_fwhm(sigma: float) -> float:
+    """Full width at half maximum of a Gaussian of standard deviation ``sigma`` (the inverse
+    of :func:`fwhm_to_sigma`)."""
+    return sigma * (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,7 @@ import numba
 import numpy as np
 
 from hcsflow.kinetic import hcst
-from hcsflow.units import lj_units
+from hcsflow.units import fwhm_to_sigma, lj_units
 
 PARTICLE_VOLUME = math.pi / 6.0
 
@@ -108,8 +108,6 @@ MAXWELL_SPEED_RATIO = 8.0 * math.sqrt(2.0 / math.pi) / 3.0
 THERMAL_DRAG = ("none", "wylie")
 #: Particle-gas kernels of :class:`PeriodicGas` (``cfd_dem.kernel``).
 KERNELS = ("trilinear", "gaussian")
-#: Standard deviation of a Gaussian over its full width at half maximum, 1/(2 sqrt(2 ln 2)).
-SIGMA_PER_FWHM = 1.0 / (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
 #: The ``K(phi)`` forms of :data:`hcsflow.kinetic.hcst.K_FORMS` the CFD-DEM thermal drag takes
@@ -383,7 +381,7 @@ class PeriodicGas:
         self._k2 = k2
         self._inv_k2 = np.where(k2 > 0.0, 1.0 / np.where(k2 > 0.0, k2, 1.0), 0.0)
         self._diffuse = 1.0 / (1.0 + self.nu * self.dt * k2)
-        sigma = SIGMA_PER_FWHM * self.kernel_width
+        sigma = fwhm_to_sigma(self.kernel_width)
         self._gauss = np.exp(-0.5 * sigma * sigma * k2) if kernel == "gaussian" else None
         self._inv_h = 1.0 / self.h
         self._idx: np.ndarray | None = None

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from hcsflow.backends.tfm.settings import TfmSettings, n_cells_per_side
 from hcsflow.case import RunCase
+from hcsflow.units import sigma_to_fwhm
 
 
 @dataclass
@@ -92,8 +93,6 @@ def resolved_temperature(alpha: NDArray[np.float64], velocity: NDArray[np.float6
 def filter_fwhm(settings: TfmSettings) -> float:
     """FWHM in d of the initial filter: ``tfm.filter_width`` itself (``filter_width_meaning =
     "fwhm"``) or ``2 sqrt(2 ln 2) filter_width`` (``"sigma"``; the settings allow no other)."""
-    from hcsflow.backends.tfm.filter import sigma_to_fwhm
-
     width = float(settings.filter_width)
     return width if settings.filter_width_meaning == "fwhm" else sigma_to_fwhm(width)
 

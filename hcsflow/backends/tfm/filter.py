@@ -11,9 +11,9 @@ momentum to round-off (:func:`filter_to_grid`, :func:`filter_dataset`). With cel
 
 where ``w*_p`` are periodic 1D Gaussian weights ``exp(-r^2/(2 sigma^2))`` of the distance ``r``
 from the particle to the cell centre, cut off at ``|r| <= truncate * sigma`` and normalised to
-sum to 1 per particle, ``sigma = fwhm / (2 sqrt(2 ln 2))`` (:func:`fwhm_to_sigma`). The
-deposit is a compiled (numba) sequential loop; this module is imported only when a filter is
-needed, so that importing the backend stays light.
+sum to 1 per particle, ``sigma = fwhm / (2 sqrt(2 ln 2))``
+(:func:`hcsflow.units.fwhm_to_sigma`). The deposit is a compiled (numba) sequential loop; this
+module is imported only when a filter is needed, so that importing the backend stays light.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from hcsflow.initial import XYZ, add_extra_attrs
 from hcsflow.placement import PARTICLE_VOLUME, check_box_length, check_positive_float
+from hcsflow.units import fwhm_to_sigma
 
 DEFAULT_FWHM = 4.0
 """Default full width at half maximum of the Gaussian filter, in units of ``d``."""
@@ -143,20 +144,6 @@ def _particle_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains non-finite values")
     return np.ascontiguousarray(arr)
-
-
-def fwhm_to_sigma(fwhm: float) -> float:
-    """Standard deviation of a Gaussian of full width at half maximum ``fwhm``.
-
-    ``sigma = fwhm / (2 sqrt(2 ln 2))`` (same units as ``fwhm``).
-    """
-    return fwhm / (2.0 * math.sqrt(2.0 * math.log(2.0)))
-
-
-def sigma_to_fwhm(sigma: float) -> float:
-    """Full width at half maximum of a Gaussian of standard deviation ``sigma`` (the inverse of
-    :func:`fwhm_to_sigma`)."""
-    return sigma / fwhm_to_sigma(1.0)
 
 
 def filter_to_grid(

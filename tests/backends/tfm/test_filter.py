@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hcsflow.backends.tfm.filter import filter_dataset, filter_to_grid, fwhm_to_sigma
+from hcsflow.backends.tfm.filter import filter_dataset, filter_to_grid
 from hcsflow.placement import random_state
+from hcsflow.units import fwhm_to_sigma
 
 V_P = math.pi / 6.0
 
