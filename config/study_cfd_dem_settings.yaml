@@ -30,6 +30,9 @@ studies:
   # what a particle sees from its own cell only (no interpolation), as a CFD-DEM can run
   - {name: s26_own_cell, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {kernel: cell}}
+  # the same kernel on a second grid: it is the candidate default only if it stops moving
+  - {name: s26_own_cell3, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [36], replicates: 10, t_end: 500, settings: {kernel: cell, cell_size: 3.0}}
   # the full stress of the volume-averaged equations, div(eps tau), instead of mu lap(eps u)
   - {name: s26_viscous_full, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {viscous_stress: volume_averaged}}

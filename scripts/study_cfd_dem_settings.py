@@ -44,6 +44,7 @@ SETTINGS: dict[str, str] = {
     "s26_coll20": "stiffer contacts: coll_fraction 20",
     "s26_substeps40": "40 DEM substeps per coupling step",
     "s26_own_cell": "nearest-cell kernel (a particle sees its own cell's gas only)",
+    "s26_own_cell3": "nearest-cell kernel, cells of 3 d (its second grid)",
     "s26_viscous_full": "the full volume-averaged viscous stress, div(eps tau)",
 }
 TIMES = (200.0, 300.0, 500.0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import subprocess
+from pathlib import Path
 
 import pytest
 import yaml
@@ -133,6 +134,17 @@ def test_duplicate_study_names_are_refused():
 def test_default_config_is_valid(repo):
     cfg = load_config(repo / "config.yaml")
     assert cfg["theory"]["phi"] == [0.1, 0.2, 0.3]
+
+
+SHIPPED_CONFIGS = sorted(p.name for p in (Path(__file__).parents[1] / "config").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("name", SHIPPED_CONFIGS)
+def test_shipped_study_configs_are_valid(name, repo):
+    """Every paper-scale and study config under ``config/`` passes the same checks as a run's
+    (a broken one would otherwise be found hours into a sweep), and names at least one study."""
+    cfg = load_config(repo / "config" / name)
+    assert cfg["studies"], name
 
 
 def test_check_value_uses_schema_ranges():
