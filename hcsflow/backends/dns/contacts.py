@@ -34,6 +34,23 @@ MAX_EVENTS_PER_PARTICLE = 50
 
 
 @numba.njit(cache=True, inline="always")
+def contact_reach(sigma, v_max, horizon):
+    """Centre distance beyond which two spheres of contact diameter ``sigma``, neither faster
+    than ``v_max``, cannot touch within ``horizon``: ``(sigma + 2 v_max horizon)(1 + 1e-6) +
+    1e-6`` (lattice units; the margin covers round-off). Shared by the CPU pair list and the
+    GPU cell list, so both search the same pairs."""
+    return (sigma + 2.0 * v_max * horizon) * (1.0 + 1e-6) + 1e-6
+
+
+@numba.njit(cache=True, inline="always")
+def lubrication_reach(sigma, h_cut):
+    """Centre distance within which a pair of contact diameter ``sigma`` feels lubrication of
+    cut-off gap ``h_cut``: ``(sigma + h_cut)(1 + 1e-9) + 1e-9`` (lattice units, with a margin
+    for round-off). Shared by the CPU and the GPU pair searches."""
+    return (sigma + h_cut) * (1.0 + 1e-9) + 1e-9
+
+
+@numba.njit(cache=True, inline="always")
 def lubrication_pair(positions, velocities, i, j, radius, mu, h_cut, eps, bx, by, bz):
     """Lubrication force on sphere ``i`` from sphere ``j`` (zero beyond the cut-off), a tuple.
 
@@ -140,7 +157,7 @@ def lubrication_forces(positions, velocities, radius, mu, h_cut, eps, box):
     """
     n = positions.shape[0]
     force = np.zeros((n, 3))
-    pairs = near_pairs(positions, (2.0 * radius + h_cut) * (1.0 + 1e-9) + 1e-9, box)
+    pairs = near_pairs(positions, lubrication_reach(2.0 * radius, h_cut), box)
     for p in range(pairs.shape[0]):
         i = pairs[p, 0]
         j = pairs[p, 1]
@@ -214,7 +231,7 @@ def _reach(velocities, sigma, horizon):
         v2_max = max(v2_max, velocities[i, 0] ** 2 + velocities[i, 1] ** 2
                      + velocities[i, 2] ** 2)
     v_max = math.sqrt(v2_max)
-    return (sigma + 2.0 * v_max * horizon) * (1.0 + 1e-6) + 1e-6, v_max
+    return contact_reach(sigma, v_max, horizon), v_max
 
 
 @numba.njit(cache=True)

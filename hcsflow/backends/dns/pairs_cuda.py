@@ -4,11 +4,11 @@ Lattice units (node spacing 1, time step 1). Once per step, before the forces, t
 binned into cells of side at least ``cutoff`` (:class:`DeviceCells`: :func:`cell_grid`,
 :func:`cell_clear`, :func:`cell_bin`, :func:`cell_starts`, :func:`cell_fill`), with
 
-    cutoff = max((sigma + 2 v_lim dt)(1 + 1e-6) + 1e-6, (2 a + h_c)(1 + 1e-9) + 1e-9),
+    cutoff = max(contact_reach(sigma, v_lim, dt), lubrication_reach(2 a, h_c)),
     v_lim = 1.25 v_max + 1e-6,
 
 ``v_max`` the largest sphere speed before the step's kick: the reach of
-:func:`.contacts._reach` for spheres up to ``v_lim`` fast (a pair farther apart cannot touch
+:func:`.contacts.contact_reach` for spheres up to ``v_lim`` fast (a pair farther apart cannot touch
 within the step) and the lubrication range of :func:`.contacts.lubrication_forces`. So every
 pair that can interact is in one of the 27 cells around each sphere's cell, and the cost of a
 step's pair searches grows with the number of spheres, not its square.
@@ -32,7 +32,12 @@ import math
 import numba
 from numba import cuda, float64, int32, int64
 
-from hcsflow.backends.dns.contacts import collide_pair, lubrication_pair, pair_contact_time
+from hcsflow.backends.dns.contacts import (
+    collide_pair,
+    contact_reach,
+    lubrication_pair,
+    pair_contact_time,
+)
 from hcsflow.backends.dns.solid_map import _wrap
 
 _lub_pair_cuda = cuda.jit(device=True)(lubrication_pair.py_func)
@@ -89,7 +94,7 @@ def cell_grid(vel, sigma, dt, lub_range, bx, by, bz, cap, grid, geom):
             if buf[k] > m:
                 m = buf[k]
         v_lim = SPEED_MARGIN * math.sqrt(m) + 1e-6
-        reach = (sigma + 2.0 * v_lim * dt) * (1.0 + 1e-6) + 1e-6
+        reach = contact_reach(sigma, v_lim, dt)
         cutoff = reach if reach > lub_range else lub_range
         geom[0] = cutoff
         geom[1] = v_lim

@@ -25,7 +25,7 @@ from hcsflow.backends.dns.bounce_back import (
     link_torque,
     wall_velocity,
 )
-from hcsflow.backends.dns.contacts import MAX_EVENTS_PER_PARTICLE
+from hcsflow.backends.dns.contacts import MAX_EVENTS_PER_PARTICLE, lubrication_reach
 from hcsflow.backends.dns.covering import (
     momentum_core,
     refill_core,
@@ -540,7 +540,7 @@ class DeviceParticles:
         bx, by, bz = (float(v) for v in sim.box)
         sigma = 2.0 * sim.contact_radius
         lub = sim.lub_cutoff > 0.0
-        lub_range = (sigma + sim.lub_cutoff) * (1.0 + 1e-9) + 1e-9 if lub else 0.0
+        lub_range = lubrication_reach(sigma, sim.lub_cutoff) if lub else 0.0
         cells = self.cells
         cells.build(pos, vel, sigma, 1.0, lub_range)
         total_forces[grid, THREADS](pos, vel, arr["hydro_force"], arr["particle_force"],
