@@ -91,15 +91,13 @@ def _cmd_config_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
-    from hcsflow.estimate import estimate_config, format_estimate, measured_seconds
+    from hcsflow.estimate import estimate_config, format_estimate, measured_runs
 
     _check_at_least("--cores", args.cores, 1)
-    est = estimate_config(load_config(args.config))
+    cfg = load_config(args.config)
+    est = estimate_config(cfg)
     if args.compare:
-        measured = measured_seconds(args.compare)
-        est["measured"] = {**measured,
-                           "estimate_over_measured_cpu": est["core_hours"] * 3600.0
-                           / measured["cpu_seconds"]}
+        est["measured"] = measured_runs(cfg, args.compare)
     if args.json:
         print(json.dumps(est, indent=2))
         return 0
@@ -107,9 +105,21 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     print(format_estimate(est, args.cores))
     if args.compare:
         m = est["measured"]
-        print(f"measured in {args.compare}: {m['jobs']} jobs, {m['cpu_seconds'] / 3600:.3f} "
-              f"CPU hours ({m['wall_seconds'] / 3600:.3f} h of job wall time); estimate / "
-              f"measured CPU = {m['estimate_over_measured_cpu']:.2f}")
+
+        def ratio(value: float | None) -> str:
+            return "-" if value is None else f"{value:.2f}"
+
+        print(f"measured in {args.compare}: {m['runs']} of {m['runs_configured']} runs, "
+              f"{m['cpu_seconds'] / 3600:.3f} CPU hours, {m['wall_seconds'] / 3600:.3f} h of "
+              "job wall time"
+              + (f"; {m['resumed']} resumed runs left out (their files time the last attempt "
+                 "only)" if m["resumed"] else ""))
+        for name, per in m["methods"].items():
+            print(f"  {name}: {per['runs']} runs, their estimate / measured CPU "
+                  f"{ratio(per['estimate_over_measured_cpu'])}, / job wall time "
+                  f"{ratio(per['estimate_over_measured_wall'])}")
+        print("  (the CPU misses worker processes that are not the job's children, the "
+              "CFD-DEM's LIGGGHTS; the wall time counts a shared machine's waits)")
     return 0
 
 

@@ -151,16 +151,65 @@ def format_estimate(est: Mapping[str, Any], cores: int = 2) -> str:
     return "\n".join(lines)
 
 
-def measured_seconds(benchmark_dir: str) -> dict[str, float]:
-    """What Snakemake's ``benchmark:`` files under ``benchmark_dir`` recorded: the sum of their
-    ``cpu_time`` and of their wall seconds ``s``, and the number of jobs."""
+def measured_runs(cfg: Mapping[str, Any], benchmark_dir: str) -> dict[str, Any]:
+    """The runs of ``cfg`` that Snakemake's ``benchmark:`` files under ``benchmark_dir``
+    (``<dir>/runs/<method>/<study>/<case>/rep<k>.tsv``, the workflow's layout) have recorded,
+    each beside its own estimate: ``runs`` (how many of ``runs_configured`` have a file),
+    ``cpu_seconds`` and ``wall_seconds`` measured, ``estimated_cpu_seconds`` of the same runs,
+    ``estimate_over_measured_cpu`` and ``estimate_over_measured_wall`` (per method too, in
+    ``methods``). Snakemake's ``cpu_time`` misses a run's worker processes that are not its
+    children (the CFD-DEM's LIGGGHTS worker, BENCHMARKS.md), and the wall time counts the waits
+    of a shared machine; on a quiet machine with a core per job the wall ratio is the one to
+    read.
+
+    Only the runs measured are compared, so a study half done reads the same ratio as a
+    finished one. A run resumed from a checkpoint records only its last attempt, which makes
+    the measured time short; such runs are counted (``resumed``, from the run's log beside
+    ``<dir>/../logs`` when it is there) and left out of the ratio."""
     from pathlib import Path
 
     import pandas as pd
 
-    files = sorted(Path(benchmark_dir).rglob("*.tsv"))
-    if not files:
-        raise FileNotFoundError(f"no benchmark files (*.tsv) under {benchmark_dir!r}")
-    frames = [pd.read_csv(f, sep="\t") for f in files]
-    return {"jobs": len(files), "cpu_seconds": float(sum(f["cpu_time"].sum() for f in frames)),
-            "wall_seconds": float(sum(f["s"].sum() for f in frames))}
+    root = Path(benchmark_dir)
+    if not root.is_dir():
+        raise FileNotFoundError(f"benchmark directory {benchmark_dir!r} does not exist")
+    logs = root.parent / "logs"
+    out: dict[str, Any] = {"runs": 0, "runs_configured": 0, "resumed": 0, "cpu_seconds": 0.0,
+                           "wall_seconds": 0.0, "estimated_cpu_seconds": 0.0, "methods": {}}
+    for study in cfg["studies"]:
+        backend = BACKENDS[study["method"]]
+        settings = backend.settings_type.from_mapping(method_settings(dict(cfg), study))
+        per = out["methods"].setdefault(study["method"], {"runs": 0, "cpu_seconds": 0.0,
+                                                          "wall_seconds": 0.0,
+                                                          "estimated_cpu_seconds": 0.0})
+        for case in iter_cases(study):
+            run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
+                               case.t_end, case.rho_star, study["seed"])
+            est = backend.estimate(run_case, settings).core_seconds
+            for rep in range(study["replicates"]):
+                out["runs_configured"] += 1
+                rel = Path("runs") / study["method"] / study["name"] / case.label
+                tsv = root / rel / f"rep{rep}.tsv"
+                if not tsv.is_file():
+                    continue
+                log = logs / rel / f"rep{rep}.log"
+                if log.is_file() and "resumed from checkpoint" in log.read_text(
+                        encoding="utf-8", errors="replace"):
+                    out["resumed"] += 1
+                    continue
+                row = pd.read_csv(tsv, sep="\t").iloc[-1]
+                for bucket in (out, per):
+                    bucket["runs"] += 1
+                    bucket["cpu_seconds"] += float(row["cpu_time"])
+                    bucket["wall_seconds"] += float(row["s"])
+                    bucket["estimated_cpu_seconds"] += est
+    for bucket in (out, *out["methods"].values()):
+        for key in ("cpu", "wall"):
+            bucket[f"estimate_over_measured_{key}"] = (
+                bucket["estimated_cpu_seconds"] / bucket[f"{key}_seconds"]
+                if bucket[f"{key}_seconds"] > 0 else None)
+    if out["runs"] == 0 and out["resumed"] == 0:
+        raise FileNotFoundError(f"no benchmark file of this config's runs under "
+                                f"{benchmark_dir!r} (expected runs/<method>/<study>/<case>/"
+                                "rep<k>.tsv)")
+    return out

@@ -98,3 +98,43 @@ def test_cpu_dns_estimate_follows_the_measured_coupled_steps(box_length, n_spher
     steps = case.t_end * settings.resolution / settings.velocity_scale
     per_step = (BACKEND.estimate(case, settings).seconds - _START_SECONDS) / steps
     assert seconds_per_step <= per_step * (1 + 0.1) and per_step <= seconds_per_step * (1 + rel)
+
+
+def _benchmark(path, seconds: float, cpu: float) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("s\th:m:s\tmax_rss\tcpu_time\n"
+                    f"{seconds}\t0:00:00\t1.0\t{cpu}\n")
+
+
+def test_compare_pairs_only_the_runs_measured_and_leaves_resumed_ones_out(tmp_path):
+    """``--compare`` divides the estimate of the runs that have a benchmark file by their own
+    measured CPU (a half-done study reads the ratio of what ran, not of the whole config), and
+    leaves out a run whose log says it resumed (its file times the last attempt only)."""
+    from hcsflow.backends import BACKENDS
+    from hcsflow.case import RunCase
+    from hcsflow.config import iter_cases, method_settings
+    from hcsflow.estimate import measured_runs
+
+    cfg = _config()
+    study = cfg["studies"][0]
+    cases = list(iter_cases(study))
+    bench = tmp_path / "benchmarks"
+    root = bench / "runs" / "cfd_dem" / "s"
+    _benchmark(root / cases[0].label / "rep0.tsv", 30.0, 10.0)
+    _benchmark(root / cases[0].label / "rep1.tsv", 60.0, 30.0)  # resumed: left out
+    log = tmp_path / "logs" / "runs" / "cfd_dem" / "s" / cases[0].label / "rep1.log"
+    log.parent.mkdir(parents=True)
+    log.write_text("resumed from checkpoint at t* = 10\n")
+    backend = BACKENDS["cfd_dem"]
+    settings = backend.settings_type.from_mapping(method_settings(dict(cfg), study))
+    c = cases[0]
+    est = backend.estimate(RunCase(c.phi, c.restitution, c.re_t0, c.box_length, c.t_end,
+                                   c.rho_star, study["seed"]), settings).core_seconds
+    m = measured_runs(cfg, str(bench))
+    assert (m["runs"], m["runs_configured"], m["resumed"]) == (1, 4, 1)
+    assert m["cpu_seconds"] == 10.0 and m["wall_seconds"] == 30.0
+    assert m["estimate_over_measured_wall"] == pytest.approx(est / 30.0, rel=1e-12)
+    assert m["estimate_over_measured_cpu"] == pytest.approx(est / 10.0, rel=1e-12)
+    assert m["methods"]["cfd_dem"]["runs"] == 1
+    with pytest.raises(FileNotFoundError, match="no benchmark file"):
+        measured_runs(cfg, str(tmp_path / "logs"))
