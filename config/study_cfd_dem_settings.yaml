@@ -33,6 +33,10 @@ studies:
   # the same kernel on a second grid: it is the candidate default only if it stops moving
   - {name: s26_own_cell3, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {kernel: cell, cell_size: 3.0}}
+  # L* 32 for the one setting that moved the ratio beyond the scatter (the default at L* 32 is
+  # config/paper_cfd_dem.yaml's fig1_cfd_dem_phi01_e09, the same seed and initial states)
+  - {name: s26_own_cell3_L32, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [32], replicates: 10, t_end: 500, settings: {kernel: cell, cell_size: 3.0}}
   # the full stress of the volume-averaged equations, div(eps tau), instead of mu lap(eps u)
   - {name: s26_viscous_full, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {viscous_stress: volume_averaged}}

@@ -45,6 +45,8 @@ SETTINGS: dict[str, str] = {
     "s26_substeps40": "40 DEM substeps per coupling step",
     "s26_own_cell": "nearest-cell kernel (a particle sees its own cell's gas only)",
     "s26_own_cell3": "nearest-cell kernel, cells of 3 d (its second grid)",
+    "s26_default_L32": "default, L* 32 (the runs of Fig. 1's phi 0.1, e 0.9 study)",
+    "s26_own_cell3_L32": "nearest-cell kernel, cells of 3 d, L* 32",
     "s26_viscous_full": "the full volume-averaged viscous stress, div(eps tau)",
 }
 TIMES = (200.0, 300.0, 500.0)
