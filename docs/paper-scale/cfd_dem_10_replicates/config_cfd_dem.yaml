@@ -11,6 +11,12 @@ studies:
   - {name: fig1_cfd_dem_phi01_e09, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [24, 28, 32, 36, 40], replicates: 10, t_end: 500,
      criteria: {t_end: 200}}
+  - {name: fig1_cfd_dem_phi01_e08, method: cfd_dem, phi: 0.1, restitution: 0.8, re_t0: 5,
+     box_length: [16, 20, 24, 28, 32], replicates: 10, t_end: 200}
+  - {name: fig1_cfd_dem_phi02_e09, method: cfd_dem, phi: 0.2, restitution: 0.9, re_t0: 5,
+     box_length: [12, 16, 20, 24, 28], replicates: 10, t_end: 200}
+  - {name: fig1_cfd_dem_phi02_e08, method: cfd_dem, phi: 0.2, restitution: 0.8, re_t0: 5,
+     box_length: [8, 12, 16, 20, 24], replicates: 10, t_end: 200}
   - {name: fig1_cfd_dem_phi03_e09, method: cfd_dem, phi: 0.3, restitution: 0.9, re_t0: 5,
      box_length: [8, 12, 16, 20], replicates: 10, t_end: 200}
   - {name: fig1_cfd_dem_phi03_e08, method: cfd_dem, phi: 0.3, restitution: 0.8, re_t0: 5,
