@@ -345,6 +345,12 @@ class Case:
         """Label of the case, safe for file names."""
         return f"{self.condition}_L{exact_label(self.box_length)}"
 
+    def run_stem(self, replicate: int) -> str:
+        """``runs/<method>/<study>/<case>/rep<k>``: where the workflow puts replicate ``k``'s
+        run file under ``results/``, its log under ``logs/`` and its timing under
+        ``benchmarks/`` (with ``.nc``, ``.log``, ``.tsv``)."""
+        return f"runs/{self.method}/{self.study}/{self.label}/rep{replicate}"
+
 
 def iter_cases(study: dict[str, Any]) -> Iterator[Case]:
     """All cases of one (prepared) study, in sweep order phi, restitution, re_t0, box_length."""

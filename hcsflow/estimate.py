@@ -14,12 +14,12 @@ DNS: ``cpu`` or ``cuda``) is also costed on the devices it is not configured for
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 from hcsflow.backends import BACKENDS
 from hcsflow.case import RunCase
-from hcsflow.config import iter_cases, method_settings
+from hcsflow.config import Case, iter_cases, method_settings
 
 #: CPU seconds of one small job (a Python start, the initial state, a table or figure).
 SMALL_JOB_SECONDS = 3.0
@@ -29,15 +29,27 @@ _STATE_BYTES_PER_SPHERE = 60.0
 DEVICES = ("cpu", "cuda")
 
 
+def _study_settings(cfg: Mapping[str, Any], study: Mapping[str, Any]) -> tuple[Any, Any]:
+    """The backend of a study's method and the study's settings of it."""
+    backend = BACKENDS[study["method"]]
+    return backend, backend.settings_type.from_mapping(method_settings(dict(cfg), study))
+
+
+def _case_estimates(backend: Any, study: Mapping[str, Any],
+                    settings: Any) -> Iterator[tuple[Case, Any]]:
+    """Each case of a study with the backend's estimate of one of its runs."""
+    for case in iter_cases(study):
+        run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
+                           case.t_end, case.rho_star, study["seed"])
+        yield case, backend.estimate(run_case, settings)
+
+
 def _study_cost(backend: Any, study: Mapping[str, Any], settings: Any) -> dict[str, float]:
     """The runs of one study: jobs, core- and GPU-hours, the largest memory, the disk, the
     largest work space and the longest run."""
     cost = {"jobs": 0, "core_hours": 0.0, "gpu_hours": 0.0, "peak_mem_mb": 0, "disk_mb": 0.0,
             "work_mb": 0.0, "longest_run_hours": 0.0}
-    for case in iter_cases(study):
-        run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
-                           case.t_end, case.rho_star, study["seed"])
-        est = backend.estimate(run_case, settings)
+    for _, est in _case_estimates(backend, study, settings):
         k = study["replicates"]
         cost["jobs"] += k
         cost["core_hours"] += k * est.core_seconds / 3600.0
@@ -73,8 +85,7 @@ def estimate_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
     alternatives = []
     states: dict[tuple, int] = {}
     for study in cfg["studies"]:
-        backend = BACKENDS[study["method"]]
-        settings = backend.settings_type.from_mapping(method_settings(dict(cfg), study))
+        backend, settings = _study_settings(cfg, study)
         row = {"study": study["name"], "method": study["method"],
                **_study_cost(backend, study, settings)}
         for case in iter_cases(study):
@@ -177,22 +188,18 @@ def measured_runs(cfg: Mapping[str, Any], benchmark_dir: str) -> dict[str, Any]:
     out: dict[str, Any] = {"runs": 0, "runs_configured": 0, "resumed": 0, "cpu_seconds": 0.0,
                            "wall_seconds": 0.0, "estimated_cpu_seconds": 0.0, "methods": {}}
     for study in cfg["studies"]:
-        backend = BACKENDS[study["method"]]
-        settings = backend.settings_type.from_mapping(method_settings(dict(cfg), study))
+        backend, settings = _study_settings(cfg, study)
         per = out["methods"].setdefault(study["method"], {"runs": 0, "cpu_seconds": 0.0,
                                                           "wall_seconds": 0.0,
                                                           "estimated_cpu_seconds": 0.0})
-        for case in iter_cases(study):
-            run_case = RunCase(case.phi, case.restitution, case.re_t0, case.box_length,
-                               case.t_end, case.rho_star, study["seed"])
-            est = backend.estimate(run_case, settings).core_seconds
+        for case, estimate in _case_estimates(backend, study, settings):
+            est = estimate.core_seconds
             for rep in range(study["replicates"]):
                 out["runs_configured"] += 1
-                rel = Path("runs") / study["method"] / study["name"] / case.label
-                tsv = root / rel / f"rep{rep}.tsv"
+                tsv = root / f"{case.run_stem(rep)}.tsv"
                 if not tsv.is_file():
                     continue
-                log = logs / rel / f"rep{rep}.log"
+                log = logs / f"{case.run_stem(rep)}.log"
                 if log.is_file() and "resumed from checkpoint" in log.read_text(
                         encoding="utf-8", errors="replace"):
                     out["resumed"] += 1

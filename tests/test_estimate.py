@@ -110,10 +110,8 @@ def test_compare_pairs_only_the_runs_measured_and_leaves_resumed_ones_out(tmp_pa
     """``--compare`` divides the estimate of the runs that have a benchmark file by their own
     measured CPU (a half-done study reads the ratio of what ran, not of the whole config), and
     leaves out a run whose log says it resumed (its file times the last attempt only)."""
-    from hcsflow.backends import BACKENDS
-    from hcsflow.case import RunCase
-    from hcsflow.config import iter_cases, method_settings
-    from hcsflow.estimate import measured_runs
+    from hcsflow.config import iter_cases
+    from hcsflow.estimate import _case_estimates, _study_settings, measured_runs
 
     cfg = _config()
     study = cfg["studies"][0]
@@ -125,11 +123,8 @@ def test_compare_pairs_only_the_runs_measured_and_leaves_resumed_ones_out(tmp_pa
     log = tmp_path / "logs" / "runs" / "cfd_dem" / "s" / cases[0].label / "rep1.log"
     log.parent.mkdir(parents=True)
     log.write_text("resumed from checkpoint at t* = 10\n")
-    backend = BACKENDS["cfd_dem"]
-    settings = backend.settings_type.from_mapping(method_settings(dict(cfg), study))
-    c = cases[0]
-    est = backend.estimate(RunCase(c.phi, c.restitution, c.re_t0, c.box_length, c.t_end,
-                                   c.rho_star, study["seed"]), settings).core_seconds
+    backend, settings = _study_settings(cfg, study)
+    est = next(_case_estimates(backend, study, settings))[1].core_seconds  # cases[0]'s
     m = measured_runs(cfg, str(bench))
     assert (m["runs"], m["runs_configured"], m["resumed"]) == (1, 4, 1)
     assert m["cpu_seconds"] == 10.0 and m["wall_seconds"] == 30.0

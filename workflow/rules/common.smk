@@ -65,7 +65,7 @@ wildcard_constraints:
 
 def run_path(study, case, replicate):
     """The run file of one (study, case, replicate)."""
-    return f"results/runs/{study['method']}/{study['name']}/{case.label}/rep{replicate}.nc"
+    return f"results/{case.run_stem(replicate)}.nc"
 
 
 def state_label(phi, box_length, seed, replicate):
