@@ -1,5 +1,6 @@
-"""The DNS's own commands: ``hcsflow validate dns-drag|dns-settling|dns-momentum`` and
-``hcsflow bench lbm|dns-coupled`` (``hcsflow run dns`` is the generic run command of every method).
+"""The DNS's own commands: ``hcsflow validate dns-drag|dns-random-drag|dns-settling|dns-momentum``
+and ``hcsflow bench lbm|dns-coupled`` (``hcsflow run dns`` is the generic run command of every
+method).
 
 Registration is light: nothing here compiles kernels at import.
 """
@@ -33,6 +34,17 @@ def _cmd_drag(args: argparse.Namespace) -> int:
     with _refused_as_config_error():
         out = drag_validation(args.phi, args.resolution, nu=args.nu, magic=args.magic,
                               dtype=args.dtype, device=args.device)
+    _print(out, args.json)
+    return 0
+
+
+def _cmd_random_drag(args: argparse.Namespace) -> int:
+    from hcsflow.backends.dns.validate import random_array_validation
+
+    with _refused_as_config_error():
+        out = random_array_validation(args.phi, args.box_length, args.resolution,
+                                      seeds=tuple(args.seeds), reynolds=args.reynolds,
+                                      magic=args.magic, dtype=args.dtype, device=args.device)
     _print(out, args.json)
     return 0
 
@@ -100,13 +112,27 @@ def _lattice_args(p: argparse.ArgumentParser) -> None:
 
 
 def register_cli(validate: Any, bench: Any) -> None:
-    """Add ``validate dns-drag|dns-settling|dns-momentum`` and ``bench lbm|dns-coupled``."""
+    """Add ``validate dns-drag|dns-random-drag|dns-settling|dns-momentum`` and
+    ``bench lbm|dns-coupled``."""
     v = validate.add_parser("dns-drag", help="Stokes drag of a simple cubic array vs Zick & Homsy")
     v.add_argument("--phi", type=float, required=True, help="solids fraction, (0, 0.5)")
     v.add_argument("--resolution", type=int, default=10, help="nodes per diameter (default 10)")
     v.add_argument("--nu", type=float, default=1.0 / 6.0, help="lattice viscosity (default 1/6)")
     _lattice_args(v)
     v.set_defaults(func=_cmd_drag)
+
+    v = validate.add_parser("dns-random-drag",
+                            help="drag of fixed random arrays vs Beetstra et al. (2007)")
+    v.add_argument("--phi", type=float, required=True, help="solids fraction, (0, 0.35]")
+    v.add_argument("--box-length", type=float, default=5.0,
+                   help="box side in diameters (default 5)")
+    v.add_argument("--resolution", type=int, default=10, help="nodes per diameter (default 10)")
+    v.add_argument("--reynolds", type=float, default=0.0,
+                   help="aimed-at Re = rho_f d U/mu, U superficial (default 0: Stokes flow)")
+    v.add_argument("--seeds", type=int, nargs="+", default=[1],
+                   help="placement seeds, one run each (default 1)")
+    _lattice_args(v)
+    v.set_defaults(func=_cmd_random_drag)
 
     v = validate.add_parser("dns-settling",
                             help="a sphere settling through a simple cubic array's cell")

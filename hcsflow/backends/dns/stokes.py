@@ -3,7 +3,8 @@ values it is compared with: Hasimoto's (1959) dilute series and Zick & Homsy's (
 
 :func:`fixed_sphere_drag` is shared by the hydrodynamic-radius calibration (:mod:`.radius`) and
 the drag validation (:mod:`.validate`); both import it from here, neither imports the other's
-drag code.
+drag code. :func:`fixed_array_drag` is its many-sphere form, for the random arrays of
+:func:`.validate.random_array_validation`.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def fixed_sphere_drag(
     """Steady drag on a fixed sphere at the centre of an ``n^3`` periodic cell.
 
     The centre is ``(n - 1)/2 + offset`` (lattice units; the default is off the lattice
-    symmetry planes); the fluid is driven along x.
+    symmetry planes); the fluid is driven along x (:func:`fixed_array_drag`).
     """
     c_nominal = 4.0 * math.pi * radius**3 / (3.0 * n**3)
     k_guess = hasimoto_k(min(c_nominal, 0.19)) if c_nominal < 0.19 else zick_homsy_k(
@@ -83,7 +84,22 @@ def fixed_sphere_drag(
     n_fluid_guess = n**3 * (1.0 - c_nominal)
     g = 6.0 * math.pi * nu * radius * u_target * k_guess / n_fluid_guess
     centre = 0.5 * (n - 1) + np.asarray(offset, dtype=np.float64).reshape(1, 3)
-    sim = Simulation((n, n, n), centre, np.zeros((1, 3)), radius=radius, nu=nu, magic=magic,
+    return fixed_array_drag(centre, n, radius, g, nu, magic, dtype, device, tol, max_steps)
+
+
+def fixed_array_drag(
+    centres: np.ndarray, n: int, radius: float, g: float, nu: float, magic: float,
+    dtype: str, device: str, tol: float, max_steps: int,
+) -> dict[str, Any]:
+    """Steady drag on spheres fixed at ``centres`` (lattice units, shape ``(N, 3)``) in an
+    ``n^3`` periodic cell, the fluid nodes driven by the body force density ``g`` along x.
+
+    Returns the total force on the fluid ``g n^3`` (the drag on all spheres, mean pressure
+    gradient included: see :mod:`.validate`), the momentum-exchange force summed over the
+    spheres, and the superficial velocity ``U = (1/n^3) sum_fluid rho u / rho_mean``.
+    """
+    sim = Simulation((n, n, n), np.asarray(centres, dtype=np.float64),
+                     np.zeros((len(centres), 3)), radius=radius, nu=nu, magic=magic,
                      fixed=True, fluid_force=(g, 0.0, 0.0), dtype=dtype, device=device)
     # starts from rest: the mean flow relaxes as exp(-t/tau_D), tau_D = U/g (a few hundred
     # steps); a start at the expected mean velocity excites a slowly decaying mode instead.
@@ -98,10 +114,10 @@ def fixed_sphere_drag(
     # resolution 6, phi 0.216; its two-step mean balances g N_fluid to 1e-12.
     while sim.step_count < max_steps:
         sim.run(chunk - 1)
-        force_a = float(sim.hydro_force[0, 0])
+        force_a = float(sim.hydro_force[:, 0].sum())
         mass_a, j_a = sim.fluid_totals()
         sim.run(1)
-        force = 0.5 * (force_a + float(sim.hydro_force[0, 0]))
+        force = 0.5 * (force_a + float(sim.hydro_force[:, 0].sum()))
         balanced = abs(force - g * n_fluid) <= 10.0 * tol * abs(force)
         if prev is not None and balanced and abs(force - prev) <= tol * abs(force):
             converged = True

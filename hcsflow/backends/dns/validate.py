@@ -1,4 +1,5 @@
-"""Validation of the DNS: Stokes drag of a simple cubic (SC) array, and momentum conservation.
+"""Validation of the DNS: drag of a simple cubic (SC) array and of random arrays, and momentum
+conservation.
 
 Drag of a fixed SC array (``dns-drag``). One sphere of input radius ``a = resolution/2`` sits at
 the centre of a periodic cube of ``L`` nodes; a uniform body force density ``g`` drives the
@@ -36,6 +37,21 @@ nodes, ``K = <g> L^3/(6 pi mu a_h W)`` is compared with Zick & Homsy and with th
 in the same cell. It tests what the fixed array does not: bounce-back on a moving surface,
 refill and covering, the Galilean correction and the sphere's equation of motion.
 
+Drag of a fixed random array (``dns-random-drag``): the mean drag law the CFD-DEM and the
+KT-TFM use, Beetstra, van der Hoef & Kuipers (2007), is a fit to lattice-Boltzmann drag of
+fixed random arrays of spheres; this check measures that drag again with this DNS, so the law as
+coded (:func:`hcsflow.kinetic.hcst.beetstra_drag`) is held against a computation that shares
+none of its code. ``N`` spheres are placed by random sequential addition
+(:func:`hcsflow.placement.random_state`, the placement of every method) in a periodic cube of
+``n = round(box_length resolution)`` nodes, with the calibrated input radius whose hydrodynamic
+radius is ``d/2`` (:mod:`.radius`), and held fixed; the body force ``g`` along x drives the
+fluid. With the superficial velocity ``U`` as above, the force per sphere ``g n^3/N`` is the
+total fluid force (drag plus the mean-pressure-gradient share), ``K = g n^3/(6 pi mu a_h U N)``,
+and Beetstra's dimensionless drag, defined without that share (force per sphere
+``3 pi mu d (1-phi) F (u_g - v)``, so ``F = F_total (1-phi)/(3 pi mu d U)``), is
+``F_DNS = (1 - phi) K`` at ``Re = rho_f d U/mu``. Stokes flow runs at ``nu = 1/6``, ``U ~ 1e-4``;
+``Re > 0`` at a lattice velocity ``U ~ 0.02`` and ``nu = U d/Re``.
+
 Momentum (``dns-momentum``): fluid plus sphere momentum over a run with moving, colliding,
 lubricated spheres.
 """
@@ -49,13 +65,21 @@ from typing import Any
 import numpy as np
 
 from hcsflow.backends.dns import lattice
-from hcsflow.backends.dns.radius import hydrodynamic_radius
+from hcsflow.backends.dns.radius import hydrodynamic_radius, run_radii
 from hcsflow.backends.dns.solver import Simulation
 from hcsflow.backends.dns.stokes import (
+    fixed_array_drag,
     fixed_sphere_drag,
     hasimoto_k,
     zick_homsy_k,
 )
+from hcsflow.kinetic.hcst import beetstra_drag
+from hcsflow.placement import random_state
+
+RANDOM_ARRAY_SLIP = 0.02
+"""Aimed-at superficial velocity (lattice units) of a random-array run at ``Re > 0``."""
+NU_MIN = 0.005
+"""Smallest lattice viscosity a random-array run at ``Re > 0`` accepts (``tau_+ = 0.515``)."""
 
 
 def calibrate_radius(
@@ -261,6 +285,84 @@ def settling_validation(
         "nu": nu,
         "magic": magic,
         "steps": sim.step_count,
+        "dtype": dtype,
+        "device": device,
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def random_array_validation(
+    phi: float, box_length: float, resolution: int = 10, *, seeds: tuple[int, ...] = (1,),
+    reynolds: float = 0.0, magic: float = lattice.DEFAULT_MAGIC, dtype: str = "float64",
+    device: str = "cpu", tol: float = 1e-5, max_steps: int = 200000,
+) -> dict[str, Any]:
+    """Beetstra's ``F(phi, Re)`` against the DNS drag of fixed random arrays (module doc).
+
+    ``phi`` in (0, 0.35] (random sequential addition), ``box_length`` the cube side in ``d``,
+    ``resolution`` nodes per ``d`` (one with a committed radius calibration), one run per seed
+    of ``seeds``; ``reynolds`` the aimed-at ``Re = rho_f d U/mu`` (0: Stokes flow), each run
+    compared at its realised ``phi`` and ``Re``. Returns the runs and the mean of
+    ``F_DNS/F_Beetstra`` over them.
+    """
+    if not 0.0 < phi <= 0.35:
+        raise ValueError(f"phi = {phi!r} must be in (0, 0.35] (random sequential addition)")
+    if not math.isfinite(box_length) or box_length < 2.0:
+        raise ValueError(f"box_length = {box_length!r} must be >= 2 (diameters)")
+    if not isinstance(resolution, (int, np.integer)) or not 4 <= resolution <= 32:
+        raise ValueError(f"resolution = {resolution!r} must be an integer in [4, 32]")
+    re_max = RANDOM_ARRAY_SLIP * resolution / NU_MIN
+    if not (math.isfinite(reynolds) and 0.0 <= reynolds <= re_max):
+        raise ValueError(f"reynolds = {reynolds!r} must be in [0, {re_max:g}] at resolution "
+                         f"{resolution} (nu >= {NU_MIN} at a lattice velocity "
+                         f"{RANDOM_ARRAY_SLIP})")
+    if not seeds:
+        raise ValueError("seeds must name at least one seed")
+    _check_lattice(1.0, magic)
+    radii = run_radii(int(resolution))
+    a_in = radii["input_radius"] * resolution
+    a_h = radii["hydrodynamic_radius"] * resolution
+    n = int(round(box_length * resolution))
+    u_target = RANDOM_ARRAY_SLIP if reynolds > 0.0 else 1e-4
+    nu = u_target * 2.0 * a_h / reynolds if reynolds > 0.0 else 1.0 / 6.0
+    t0 = time.perf_counter()
+    runs = []
+    for seed in seeds:
+        positions, _ = random_state(phi, n / resolution, int(seed))
+        n_spheres = len(positions)
+        phi_h = n_spheres * 4.0 * math.pi * a_h**3 / (3.0 * n**3)
+        # the body force that gives about u_target if the law holds
+        k_guess = beetstra_drag(phi_h, reynolds) / (1.0 - phi_h)
+        g = 6.0 * math.pi * nu * a_h * u_target * k_guess * n_spheres / (n**3 * (1.0 - phi_h))
+        run = fixed_array_drag(positions * resolution, n, a_in, g, nu, magic, dtype, device,
+                               tol, max_steps)
+        u_s = run["superficial_velocity"]
+        k = run["force"] / (6.0 * math.pi * run["mu"] * a_h * u_s * n_spheres)
+        re_h = u_s * 2.0 * a_h / nu
+        f_law = beetstra_drag(phi_h, re_h)
+        runs.append({
+            "seed": int(seed), "n_spheres": n_spheres, "phi": phi_h, "reynolds": re_h,
+            "K": k, "F_dns": (1.0 - phi_h) * k, "F_beetstra": f_law,
+            "ratio": (1.0 - phi_h) * k / f_law, "steps": run["steps"],
+            "converged": bool(run["converged"]),
+            "force_balance_rel": run["force_me"] / run["force_balance"] - 1.0,
+            "mach": u_s * math.sqrt(3.0), "seconds": run["seconds"],
+        })
+    ratios = np.array([r["ratio"] for r in runs])
+    return {
+        "check": "dns-random-drag",
+        "phi_requested": phi,
+        "reynolds_requested": reynolds,
+        "box_length": n / resolution,
+        "box_nodes": n,
+        "resolution": resolution,
+        "a_input": a_in,
+        "a_h": a_h,
+        "nu": nu,
+        "magic": magic,
+        "runs": runs,
+        "ratio_mean": float(ratios.mean()),
+        "ratio_spread": float(ratios.max() - ratios.min()),
+        "converged": all(r["converged"] for r in runs),
         "dtype": dtype,
         "device": device,
         "seconds": time.perf_counter() - t0,

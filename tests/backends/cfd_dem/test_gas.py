@@ -15,8 +15,9 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 @pytest.mark.parametrize("phi", [0.05, 0.2, 0.45])
 @pytest.mark.parametrize("re", [0.0, 1e-3, 0.7, 20.0])
 def test_compiled_beetstra_matches_theory(phi, re):
-    """The gas kernel's scalar Beetstra law is the same law as hcsflow.kinetic.hcst's
-    (round-off)."""
+    """The gas kernel's compiled Beetstra law is the same law as hcsflow.kinetic.hcst's
+    (round-off): the twin is held equal here; the law itself is checked against the DNS's drag
+    of fixed random arrays in tests/backends/dns/test_validate.py."""
     from hcsflow.backends.cfd_dem.gas import _beetstra
 
     assert _beetstra(phi, re) == pytest.approx(hcst.beetstra_drag(phi, re), rel=1e-12)
