@@ -317,13 +317,13 @@ def random_array_validation(
                          f"{RANDOM_ARRAY_SLIP})")
     if not seeds:
         raise ValueError("seeds must name at least one seed")
-    _check_lattice(1.0, magic)
     radii = run_radii(int(resolution))
     a_in = radii["input_radius"] * resolution
     a_h = radii["hydrodynamic_radius"] * resolution
     n = int(round(box_length * resolution))
     u_target = RANDOM_ARRAY_SLIP if reynolds > 0.0 else 1e-4
     nu = u_target * 2.0 * a_h / reynolds if reynolds > 0.0 else 1.0 / 6.0
+    _check_lattice(nu, magic)
     t0 = time.perf_counter()
     runs = []
     for seed in seeds:
