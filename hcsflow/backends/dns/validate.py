@@ -98,6 +98,12 @@ def calibrate_radius(
                                     device=device, tol=float(tol), max_steps=int(max_steps)))
 
 
+def _check_resolution(resolution: int) -> None:
+    """ValueError naming ``resolution`` unless it is an integer in [4, 32] (nodes per d)."""
+    if not isinstance(resolution, (int, np.integer)) or not 4 <= resolution <= 32:
+        raise ValueError(f"resolution = {resolution!r} must be an integer in [4, 32]")
+
+
 def _check_lattice(nu: float, magic: float) -> None:
     """ValueError naming ``nu`` or ``magic`` unless both are finite and > 0."""
     for name, value in (("nu", nu), ("magic", magic)):
@@ -117,8 +123,7 @@ def drag_validation(
     """
     if not 0.0 < phi < 0.5:
         raise ValueError(f"phi = {phi!r} must be in (0, 0.5)")
-    if not isinstance(resolution, (int, np.integer)) or not 4 <= resolution <= 32:
-        raise ValueError(f"resolution = {resolution!r} must be an integer in [4, 32]")
+    _check_resolution(resolution)
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
     cal = calibrate_radius(resolution, nu, magic, dtype, device, tol, max_steps)
@@ -204,8 +209,7 @@ def settling_validation(
     """
     if not 0.0 < phi < 0.5:
         raise ValueError(f"phi = {phi!r} must be in (0, 0.5)")
-    if not isinstance(resolution, (int, np.integer)) or not 4 <= resolution <= 32:
-        raise ValueError(f"resolution = {resolution!r} must be an integer in [4, 32]")
+    _check_resolution(resolution)
     if not density_ratio > 1.0:
         raise ValueError(f"density_ratio = {density_ratio!r} must be > 1")
     if not 0.0 < slip <= 0.01:
@@ -308,8 +312,7 @@ def random_array_validation(
         raise ValueError(f"phi = {phi!r} must be in (0, 0.35] (random sequential addition)")
     if not math.isfinite(box_length) or box_length < 2.0:
         raise ValueError(f"box_length = {box_length!r} must be >= 2 (diameters)")
-    if not isinstance(resolution, (int, np.integer)) or not 4 <= resolution <= 32:
-        raise ValueError(f"resolution = {resolution!r} must be an integer in [4, 32]")
+    _check_resolution(resolution)
     re_max = RANDOM_ARRAY_SLIP * resolution / NU_MIN
     if not (math.isfinite(reynolds) and 0.0 <= reynolds <= re_max):
         raise ValueError(f"reynolds = {reynolds!r} must be in [0, {re_max:g}] at resolution "
@@ -338,11 +341,12 @@ def random_array_validation(
         u_s = run["superficial_velocity"]
         k = run["force"] / (6.0 * math.pi * run["mu"] * a_h * u_s * n_spheres)
         re_h = u_s * 2.0 * a_h / nu
+        f_dns = (1.0 - phi_h) * k
         f_law = beetstra_drag(phi_h, re_h)
         runs.append({
             "seed": int(seed), "n_spheres": n_spheres, "phi": phi_h, "reynolds": re_h,
-            "K": k, "F_dns": (1.0 - phi_h) * k, "F_beetstra": f_law,
-            "ratio": (1.0 - phi_h) * k / f_law, "steps": run["steps"],
+            "K": k, "F_dns": f_dns, "F_beetstra": f_law, "ratio": f_dns / f_law,
+            "steps": run["steps"],
             "converged": bool(run["converged"]),
             "force_balance_rel": run["force_me"] / run["force_balance"] - 1.0,
             "mach": u_s * math.sqrt(3.0), "seconds": run["seconds"],
