@@ -133,3 +133,26 @@ def test_compare_pairs_only_the_runs_measured_and_leaves_resumed_ones_out(tmp_pa
     assert m["methods"]["cfd_dem"]["runs"] == 1
     with pytest.raises(FileNotFoundError, match="no benchmark file"):
         measured_runs(cfg, str(tmp_path / "logs"))
+
+
+@pytest.mark.parametrize("phi, box_length, settings, measured_cpu", [
+    # config/paper_cfd_dem_fig3.yaml, L* 32, replicate 0 (commit ae0828f): trilinear kernel on
+    # the default cells of 2 d (4096 cells, 18 775 spheres), where the particles dominate
+    (0.3, 32, {}, 1061.6),
+    # config/study_cfd_dem_settings.yaml's s26_gauss1_cell075, replicate 5 (commit 1f1ed20):
+    # the Gaussian of FWHM 1 d on cells of 0.75 d (110 592 cells, 8911 spheres), where the gas
+    # is 90% of the run
+    (0.1, 36, {"kernel": "gaussian", "kernel_width": 1.0, "cell_size": 0.75}, 491.2),
+])
+def test_cfd_dem_estimate_follows_the_measured_runs_across_gas_grids(phi, box_length, settings,
+                                                                    measured_cpu):
+    """The CFD-DEM estimate against the CPU time Snakemake measured for whole runs to t* 500
+    (the jobs' benchmark files, 2-core machine): not below it by more than 10%, nor above it by
+    more than 35%. Without the gas term the Gaussian run reads 117 s, a quarter of its cost."""
+    from hcsflow.backends.cfd_dem.backend import BACKEND
+    from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
+    from hcsflow.case import RunCase
+
+    case = RunCase(phi=phi, restitution=0.9, re_t0=5.0, box_length=box_length, t_end=500.0)
+    est = BACKEND.estimate(case, CFDDEMSettings(**settings)).core_seconds
+    assert 0.9 * measured_cpu <= est <= 1.35 * measured_cpu

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from hcsflow.backends.base import Estimate, SolverFailed
+from hcsflow.backends.cfd_dem.gas import grid_cells
 from hcsflow.backends.cfd_dem.settings import CFDDEMCase, CFDDEMSettings
 from hcsflow.case import RunCase
 from hcsflow.criteria.rules import RatioCriterion
@@ -26,6 +27,13 @@ from hcsflow.schema import ConfigError
 #: the worker process, the output).
 _PARTICLE_STEPS_PER_S = 1.5e7
 _START_SECONDS = 2.0
+#: Seconds per gas cell and coupling step of the gas solve (``PeriodicGas.couple``: FFTs and
+#: cell passes), by kernel: the Gaussian filters seven more fields through FFTs. Measured as
+#: CPU time of ``couple`` on one core at L* 32-36, cells of 1-2 d (the trilinear kernel
+#: 1.5-2.5e-7, the Gaussian 3.4-4.7e-7 where the cells per side factor into small primes).
+#: At the default cells of 2 d it is under a tenth of the particle term above, which was
+#: measured with it included; with finer cells it dominates.
+_GAS_SECONDS_PER_CELL_STEP = {"trilinear": 2.0e-7, "cell": 2.0e-7, "gaussian": 4.0e-7}
 
 
 #: Largest CFD-DEM coupling step allowed, as a fraction of a particle's drag relaxation time.
@@ -85,13 +93,21 @@ class CfdDemBackend:
                              dem_substeps=settings.dem_substeps)
         n = n_particles(case.phi, case.box_length)
         work = n * case.t_end / dem.dt_dem
+        cells = 0 if getattr(case, "granular", False) else grid_cells(
+            case.box_length, settings.cell_size) ** 3
+        coupling_steps = case.t_end / dem.dt_cfd
+        per_cell_step = _GAS_SECONDS_PER_CELL_STEP[settings.kernel]
+        gas = cells * coupling_steps * per_cell_step
         outputs = case.t_end / settings.output_interval + 1
         return Estimate(
-            seconds=_START_SECONDS + work / _PARTICLE_STEPS_PER_S, mem_mb=500 + n // 200,
+            seconds=_START_SECONDS + work / _PARTICLE_STEPS_PER_S + gas,
+            mem_mb=500 + n // 200 + cells * 2000 // 2**20,  # 1.3-1.8 kB a cell measured
             threads=1, disk_mb=(outputs * 2e3 + n * 100) / 1e6 + 0.1,
-            work_mb=n * 300 / 1e6 + 1.0,  # the work directory: spec, logs, checkpoint
+            work_mb=n * 300 / 1e6 + cells * 48 / 1e6 + 1.0,  # spec, logs, checkpoint (j, grad p)
             note=f"{n} spheres x {case.t_end / dem.dt_dem:.3g} DEM steps at "
-                 f"{_PARTICLE_STEPS_PER_S:.2g} particle-steps/s, + {_START_SECONDS:g} s")
+                 f"{_PARTICLE_STEPS_PER_S:.2g} particle-steps/s, + {cells} gas cells x "
+                 f"{coupling_steps:.3g} coupling steps at {per_cell_step:.2g} s, + "
+                 f"{_START_SECONDS:g} s")
 
     def add_run_options(self, parser: argparse.ArgumentParser) -> tuple[str, ...]:
         parser.add_argument("--granular", action="store_true", help="no gas (rho* -> infinity)")
