@@ -27,6 +27,15 @@ studies:
   - {name: s26_gauss1_cell1, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500,
      settings: {kernel: gaussian, kernel_width: 1.0, cell_size: 1.0}}
+  # the same Gaussian on a second grid (2.4 times the cells): the default rule needs two grids
+  - {name: s26_gauss1_cell075, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
+     box_length: [36], replicates: 10, t_end: 500,
+     settings: {kernel: gaussian, kernel_width: 1.0, cell_size: 0.75}}
+  # the rule's choice at phi 0.3 (Fig. 1's e 0.9 row, the sizes around its L*_c 18, t* 200),
+  # paired by replicate with config/paper_cfd_dem_fig3.yaml's trilinear runs (same states)
+  - {name: s26_gauss1_cell1_phi03, method: cfd_dem, phi: 0.3, restitution: 0.9, re_t0: 5,
+     box_length: [16, 20, 24], replicates: 5, t_end: 200,
+     settings: {kernel: gaussian, kernel_width: 1.0, cell_size: 1.0}}
   # what a particle sees from its own cell only (no interpolation), as a CFD-DEM can run
   - {name: s26_own_cell, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {kernel: cell}}

@@ -10,7 +10,10 @@ the fraction clustered by t* 200, 300 and 500 (Kaplan-Meier of the replicates' o
 fraction rule of :mod:`hcsflow.criteria.survival`) with its 90% percentile bootstrap interval
 over replicates (seeded). Two more rows re-judge the default's runs: with the floor shell
 edges, and with the mean of the replicates' ratios instead of the ratio of their means. The
-paper's MFiX-DEM crosses at t* 255 (L* 36); 28/493, 32/323, 40/443 at the other sizes.
+paper's MFiX-DEM crosses at t* 255 (L* 36); 28/493, 32/323, 40/443 at the other sizes. A
+second table compares, replicate by replicate, the studies that differ only in one kernel's
+grid, and the default against the Gaussian of FWHM 1 d (``PAIRS``, where both have run): the
+change of the replicate-mean R1/R2 with a paired bootstrap interval.
 
 Usage: ``python scripts/study_cfd_dem_settings.py RESULTS_DIR [--out FILE.md]`` after
 ``snakemake --cores 2 --configfile config/study_cfd_dem_settings.yaml`` (the workflow resumes
@@ -41,6 +44,7 @@ SETTINGS: dict[str, str] = {
     "s26_gauss3_cell2": "Gaussian kernel of FWHM 3 d, cells of 2 d",
     "s26_cell15": "gas cells of 1.5 d",
     "s26_gauss1_cell1": "Gaussian kernel of FWHM 1 d, cells of 1 d",
+    "s26_gauss1_cell075": "Gaussian kernel of FWHM 1 d, cells of 0.75 d (its second grid)",
     "s26_coll20": "stiffer contacts: coll_fraction 20",
     "s26_substeps40": "40 DEM substeps per coupling step",
     "s26_own_cell": "nearest-cell kernel (a particle sees its own cell's gas only)",
@@ -50,6 +54,16 @@ SETTINGS: dict[str, str] = {
     "s26_viscous_full": "the full volume-averaged viscous stress, div(eps tau)",
 }
 TIMES = (200.0, 300.0, 500.0)
+#: Pairs of studies compared replicate by replicate (the same initial states): those that
+#: differ only in the grid of one kernel (the default rule's "stops moving when the grid
+#: changes"), and the default against the kernel closest to the DNS modes.
+PAIRS: tuple[tuple[str, str], ...] = (
+    ("s26_default", "s26_cell15"),
+    ("s26_default", "s26_cell3"),
+    ("s26_gauss1_cell1", "s26_gauss1_cell075"),
+    ("s26_own_cell", "s26_own_cell3"),
+    ("s26_default", "s26_gauss1_cell1"),
+)
 PAPER_CROSSING_L36 = 255.0
 
 
@@ -65,18 +79,49 @@ def _fraction_interval(onsets: Onsets, t: float, samples: int = 2000, seed: int 
     return f, float(lo), float(hi)
 
 
+def _at(series: list, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each replicate's R1 and R2 at ``t`` (linear in time between outputs)."""
+    return (np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series]),
+            np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series]))
+
+
 def _ratio_interval(series: list, t: float, mean_of_ratios: bool, samples: int = 2000,
                     seed: int = 0) -> str:
     """90% percentile bootstrap interval over replicates of the replicate-mean R1/R2 at ``t``
     (the ratio of the means, or the mean of the ratios)."""
-    r1 = np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series])
-    r2 = np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series])
+    r1, r2 = _at(series, t)
     rng = np.random.default_rng(seed)
     picks = rng.integers(0, r1.size, size=(samples, r1.size))
     boot = ((r1 / r2)[picks].mean(axis=1) if mean_of_ratios
             else r1[picks].mean(axis=1) / r2[picks].mean(axis=1))
     lo, hi = np.quantile(boot, [0.05, 0.95], method="inverted_cdf")
     return f"[{lo:.2f}, {hi:.2f}]"
+
+
+def paired_row(runs_a: list, runs_b: list, label: str, samples: int = 2000, seed: int = 0
+               ) -> str:
+    """The change of the replicate-mean R1/R2 (ratio of the means) from setting a to b at
+    t* 200, 300 and 500, with its 90% percentile bootstrap interval over the replicates both
+    have, resampled together (each replicate starts from the same state in both): an interval
+    that excludes 0 is a move beyond the replicate scatter."""
+    by_a = {int(r.attrs["replicate"]): r for r in runs_a}
+    by_b = {int(r.attrs["replicate"]): r for r in runs_b}
+    common = sorted(set(by_a) & set(by_b))
+    t_end = min(float(r["t_star"].values[-1]) for r in [*by_a.values(), *by_b.values()])
+    crit = CriteriaOptions(t_end=t_end)
+    sa = [replicate_series(by_a[k], crit) for k in common]
+    sb = [replicate_series(by_b[k], crit) for k in common]
+    picks = np.random.default_rng(seed).integers(0, len(common), size=(samples, len(common)))
+    cells = []
+    for t in TIMES:
+        if t > t_end:
+            continue
+        (a1, a2), (b1, b2) = _at(sa, t), _at(sb, t)
+        diff = b1.mean() / b2.mean() - a1.mean() / a2.mean()
+        boot = b1[picks].mean(1) / b2[picks].mean(1) - a1[picks].mean(1) / a2[picks].mean(1)
+        lo, hi = np.quantile(boot, [0.05, 0.95], method="inverted_cdf")
+        cells.append(f"{diff:+.2f} [{lo:+.2f}, {hi:+.2f}]")
+    return f"| {label} | {len(common)} | " + " / ".join(cells) + " |"
 
 
 def row(runs: list, label: str, spectrum: str = "sum", mean_of_ratios: bool = False) -> str:
@@ -122,12 +167,14 @@ def main(argv: list[str] | None = None) -> int:
         "fraction clustered by t* 200 / 300 / 500 [90% bootstrap] |",
         "|---|---|---|---|---|---|---|",
     ]
+    found: dict[str, list] = {}
     for study, label in SETTINGS.items():
         directory = args.results / "runs" / "cfd_dem" / study
         try:
             runs = open_runs(run_paths([directory])[0]) if directory.is_dir() else []
         except FileNotFoundError:  # started, no run finished yet
             runs = []
+        found[study] = runs
         if not runs:
             lines.append(f"| {label} | not run | | | | | |")
             continue
@@ -138,6 +185,12 @@ def main(argv: list[str] | None = None) -> int:
                              mean_of_ratios=True))
     lines.append(f"\nThe paper's MFiX-DEM: the replicate mean crosses 1 at t* "
                  f"{PAPER_CROSSING_L36:g} at L* 36.")
+    pairs = [(a, b) for a, b in PAIRS if found.get(a) and found.get(b)]
+    if pairs:
+        lines += ["", "| change | replicates | change of the mean R1/R2 at t* 200 / 300 / "
+                  "500 [90% paired bootstrap] |", "|---|---|---|"]
+        lines += [paired_row(found[a], found[b], f"{SETTINGS[a]} -> {SETTINGS[b]}")
+                  for a, b in pairs]
     text = "\n".join(lines)
     print(text)
     if args.out:
