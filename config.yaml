@@ -66,7 +66,9 @@ figures:
 # Numerical settings per method (every key: workflow/schemas/config.schema.yaml).
 cfd_dem:
   dem_substeps: 20       # dt_dem = dt_coll/20 (paper)
-  cell_size: 2.0         # gas grid, in d
+  kernel: gaussian       # particle-gas kernel of a width in d, independent of the grid
+  kernel_width: 1.0      # its FWHM in d; with 1-d cells: the rule's choice, docs/cfd_dem.md
+  cell_size: 1.0         # gas grid, in d
   drift_interval: 1.0    # t* between removals of the mean momentum
   output_interval: 0.5   # t* between T and spectra outputs
 

@@ -1,10 +1,11 @@
 # The paper's CFD-DEM at the paper's scale, run here (docs/paper-scale/): the Fig. 1 conditions
 # (phi 0.1, 0.2, 0.3; e 0.9, 0.8; Re_T0 5) to t* = 200, sizes bracketing the
 # critical size, and phi 0.1, e 0.9 to t* = 500 to compare with the paper's text (its crossing
-# times at L* 28-40). Ten replicates per size, as the paper: about 3.6 core-hours by
+# times at L* 28-40). Ten replicates per size, as the paper: about 7.0 core-hours by
 # `hcsflow estimate config/paper_cfd_dem.yaml`; `snakemake --cores 2 --configfile
 # config/paper_cfd_dem.yaml`. Fig. 3 and Fig. 2's phi 0.3 rows: paper_cfd_dem_fig3.yaml and
-# paper_cfd_dem_fig2.yaml.
+# paper_cfd_dem_fig2.yaml. The CFD-DEM's default kernel (the Gaussian of FWHM 1 d on 1-d cells);
+# the runs in docs/paper-scale/cfd_dem_10_replicates/ had trilinear on 2-d cells, its config.
 seed: 2026
 
 studies:

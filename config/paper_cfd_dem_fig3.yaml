@@ -2,7 +2,7 @@
 # onset times of the velocity vortex (t*_vv, P1/P2 = 1) and of clustering (t*_c, the replicate
 # mean R1/R2 = 1) against L* at phi 0.3, e 0.9, Re_T0 5, where the paper sees both saturate with
 # L*; L* 8-32, five replicates per size (the paper's text: "extended slightly in the L*-t*
-# parameter space"), to t* 500; the verdicts at the paper's t* 200. About 4.5 core-hours by
+# parameter space"), to t* 500; the verdicts at the paper's t* 200. About 6.8 core-hours by
 # `hcsflow estimate config/paper_cfd_dem_fig3.yaml`; `snakemake --cores 2 --configfile
 # config/paper_cfd_dem_fig3.yaml`.
 seed: 2026

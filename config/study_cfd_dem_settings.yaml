@@ -4,6 +4,9 @@
 # crossing times 255-493). Shell edges and the replicate rule are re-judged from the default
 # study's run files (scripts/study_cfd_dem_settings.py).
 seed: 2026
+# The baseline every setting changes one thing from: trilinear on cells of 2 d, the default
+# when the study ran (the default is now the Gaussian of FWHM 1 d on 1-d cells, its s26_gauss1_cell1)
+cfd_dem: {kernel: trilinear, kernel_width: 3.0, cell_size: 2.0}
 theory: {phi: [0.1], restitution: [0.9], re_t0: [5]}
 studies:
   - {name: s26_default, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5, box_length: [36],

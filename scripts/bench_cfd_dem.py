@@ -17,7 +17,8 @@ domain decomposition, the gas solved on rank 0's grid and shared), alternating, 
 of each, and the speed-up against one rank on the same case.
 
 Usage: ``python scripts/bench_cfd_dem.py [--phi 0.3] [--box-length 20] [--t-end 2]
-[--thermal-drag none|wylie] [--ranks 1 2] [--json]``.
+[--thermal-drag none|wylie] [--kernel trilinear] [--cell-size 2] [--ranks 1 2] [--json]``
+(trilinear on cells of 2 d: the kernel and grid of BENCHMARKS.md's rows).
 """
 
 from __future__ import annotations
@@ -51,10 +52,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--re-t0", type=float, default=5.0)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--thermal-drag", default="none", choices=("none", "wylie"))
+    p.add_argument("--kernel", default="trilinear", choices=("trilinear", "gaussian", "cell"),
+                   help="particle-gas kernel (trilinear: the BENCHMARKS.md rows)")
+    p.add_argument("--cell-size", type=float, default=2.0, help="gas cells in d (2: BENCHMARKS.md)")
     p.add_argument("--ranks", type=int, nargs="+", default=None)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    settings = CFDDEMSettings(thermal_drag=args.thermal_drag)
+    settings = CFDDEMSettings(thermal_drag=args.thermal_drag, kernel=args.kernel,
+                              cell_size=args.cell_size)
     if args.ranks:
         return _ranks(args, settings)
     variants = {"dem_alone": (True, settings), "coupled": (False, settings),
@@ -82,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         "repeat": args.repeat,
         "n_particles": int(coupled["n_particles"]), "gas_cells": int(coupled["gas_cells"]),
         "dem_substeps": settings.dem_substeps, "thermal_drag": settings.thermal_drag,
+        "kernel": settings.kernel, "cell_size": settings.cell_size,
         "particle_steps_per_s_dem_alone": alone["dem_particle_steps"] / alone["time_dem_seconds"],
         "particle_steps_per_s_coupled": coupled["dem_particle_steps"]
         / (coupled["time_dem_seconds"] + coupled["time_coupling_seconds"]),

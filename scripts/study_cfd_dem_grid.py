@@ -45,7 +45,7 @@ def _run(work: Path, phi: float, e: float, box: float, k: int, cell: float,
     initial = work / f"initial_phi{phi:g}_L{box:g}_rep{k}.nc"
     backend = BACKENDS["cfd_dem"]
     case = RunCase(phi, e, 5.0, box, t_end, seed=SEED, replicate=k)
-    settings = backend.settings_type(cell_size=cell)
+    settings = backend.settings_type(cell_size=cell, kernel="trilinear")  # the kernel it studied
     print(f"run phi {phi:g} L* {box:g} cell {cell:g} replicate {k}", flush=True)
     backend.run(case, settings, initial, out)
     return out

@@ -43,7 +43,9 @@ def _run(work: Path, k: int, thermal_drag: str, pressure_force: bool) -> np.ndar
     initial = work / f"initial{k}.nc"
     out = work / f"{thermal_drag}_{pressure_force}_{k}.nc"
     backend = BACKENDS["cfd_dem"]
-    settings = backend.settings_type(thermal_drag=thermal_drag, pressure_force=pressure_force)
+    # the kernel and grid the study of docs/cfd_dem.md ran with (the thermal drag needs trilinear)
+    settings = backend.settings_type(thermal_drag=thermal_drag, pressure_force=pressure_force,
+                                     kernel="trilinear", cell_size=2.0)
     backend.run(RunCase(PHI, E, RE, BOX, T_END, seed=SEED, replicate=k), settings, initial, out)
     return read_run(out)["T_ratio"].interp(t_star=list(TIMES)).values
 

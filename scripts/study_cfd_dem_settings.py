@@ -36,7 +36,7 @@ from hcsflow.output import open_runs, run_paths
 
 #: Study name -> what differs from the default.
 SETTINGS: dict[str, str] = {
-    "s26_default": "default (cells of 2 d, trilinear kernel, coll_fraction 10, 20 substeps, "
+    "s26_default": "default then (cells of 2 d, trilinear kernel, coll_fraction 10, 20 substeps, "
                    "pressure force)",
     "s26_cell3": "gas cells of 3 d",
     "s26_cell4": "gas cells of 4 d",

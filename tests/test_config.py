@@ -85,7 +85,7 @@ def test_cfd_dem_drag_step_takes_the_thermal_drag_into_account():
     prepare_config(_study(phi=[0.3], rho_star=1, re_t0=[5]))
     with pytest.raises(ConfigError, match="0.398 of a particle.s drag relaxation time"):
         prepare_config(_study(phi=[0.3], rho_star=1, re_t0=[5],
-                              settings={"thermal_drag": "wylie"}))
+                              settings={"thermal_drag": "wylie", "kernel": "trilinear"}))
 
 
 def test_criteria_are_the_papers_rules_with_study_overrides():

@@ -137,8 +137,8 @@ def test_compare_pairs_only_the_runs_measured_and_leaves_resumed_ones_out(tmp_pa
 
 @pytest.mark.parametrize("phi, box_length, settings, measured_cpu", [
     # config/paper_cfd_dem_fig3.yaml, L* 32, replicate 0 (commit ae0828f): trilinear kernel on
-    # the default cells of 2 d (4096 cells, 18 775 spheres), where the particles dominate
-    (0.3, 32, {}, 1061.6),
+    # cells of 2 d (the default then) (4096 cells, 18 775 spheres), where the particles dominate
+    (0.3, 32, {"kernel": "trilinear", "cell_size": 2.0}, 1061.6),
     # config/study_cfd_dem_settings.yaml's s26_gauss1_cell075, replicate 5 (commit 1f1ed20):
     # the Gaussian of FWHM 1 d on cells of 0.75 d (110 592 cells, 8911 spheres), where the gas
     # is 90% of the run

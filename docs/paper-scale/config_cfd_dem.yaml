@@ -5,6 +5,8 @@
 # five): about 1.8 core-hours, `snakemake --cores 2 --configfile config/paper_cfd_dem.yaml`;
 # replicates: 10 (the paper's) doubles that.
 seed: 2026
+# the default when this ran (the default is now the Gaussian of FWHM 1 d on 1-d cells)
+cfd_dem: {kernel: trilinear, cell_size: 2.0}
 
 studies:
   - {name: fig1_cfd_dem_phi01_e09, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,

@@ -422,10 +422,11 @@ properties:
       cell_size:
         description: >
           Gas-grid cell size in particle diameters: the grid has round(L*/cell_size) cells per
-          side (at least 2), of side L*/n.
+          side (at least 2), of side L*/n. Default 1 d, with the Gaussian kernel of FWHM 1 d
+          (kernel); the trilinear kernel was run on 2-d cells, its default before.
         type: number
         exclusiveMinimum: 0
-        default: 2.0
+        default: 1.0
       skin:
         description: LIGGGHTS neighbour-list skin in particle diameters.
         type: number
@@ -498,10 +499,14 @@ properties:
           Capecelatro & Desjardins 2013; not with thermal_drag "wylie"), or "cell" (nearest
           cell: a particle's volume, drag and reaction go to the one cell that holds its
           centre, and it sees that cell's gas velocity and pressure gradient, as a CFD-DEM
-          without interpolation does).
+          without interpolation does). The default, the Gaussian of FWHM 1 d on cells of 1 d,
+          is the choice of the rule in docs/cfd_dem.md (closest to the resolved DNS's mode
+          damping among the settings whose results do not move beyond the replicate scatter
+          when the grid changes); up to 2026-12-24 the default was trilinear on cells of 2 d,
+          and the CFD-DEM results in docs/paper-scale/ that say so ran with it.
         type: string
         enum: [trilinear, gaussian, cell]
-        default: trilinear
+        default: gaussian
       viscous_stress:
         description: >
           The gas's viscous stress: "laplacian" (mu lap(eps u), implicit: the approximation
@@ -516,7 +521,7 @@ properties:
         description: Full width at half maximum of the Gaussian kernel in d (kernel "gaussian"); its standard deviation is kernel_width / (2 sqrt(2 ln 2)) = 0.4247 kernel_width.
         type: number
         exclusiveMinimum: 0
-        default: 3.0
+        default: 1.0
       phi_max:
         description: Largest local solids fraction fed to the drag law (caps the Beetstra correlation in dense spots).
         type: number

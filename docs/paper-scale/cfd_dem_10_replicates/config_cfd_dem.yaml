@@ -6,6 +6,8 @@
 # config/paper_cfd_dem.yaml`. Fig. 3 and Fig. 2's phi 0.3 rows: paper_cfd_dem_fig3.yaml and
 # paper_cfd_dem_fig2.yaml.
 seed: 2026
+# the default when this ran (the default is now the Gaussian of FWHM 1 d on 1-d cells)
+cfd_dem: {kernel: trilinear, cell_size: 2.0}
 
 studies:
   - {name: fig1_cfd_dem_phi01_e09, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,

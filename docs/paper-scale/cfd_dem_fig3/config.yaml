@@ -6,6 +6,8 @@
 # `hcsflow estimate config/paper_cfd_dem_fig3.yaml`; `snakemake --cores 2 --configfile
 # config/paper_cfd_dem_fig3.yaml`.
 seed: 2026
+# the default when this ran (the default is now the Gaussian of FWHM 1 d on 1-d cells)
+cfd_dem: {kernel: trilinear, cell_size: 2.0}
 figures:
   fig3: {phi: 0.3, restitution: 0.9, re_t0: 5}
 studies:

@@ -2,6 +2,8 @@
 # rows had run before) and Fig. 3 (config/paper_cfd_dem_fig3.yaml) together: the same study
 # names, seed and settings as those two configs.
 seed: 2026
+# the default when this ran (the default is now the Gaussian of FWHM 1 d on 1-d cells)
+cfd_dem: {kernel: trilinear, cell_size: 2.0}
 figures:
   fig2: {phi: [0.3], restitution: [0.8]}
   fig3: {phi: 0.3, restitution: 0.9, re_t0: 5}

@@ -19,6 +19,9 @@ from hcsflow.backends.cfd_dem.modes import measure
 from hcsflow.backends.cfd_dem.settings import CFDDEMSettings
 
 L, H = 16.0, 2.0
+#: The cell-wise trilinear kernel on cells of H: the discretised two-fluid continuum these
+#: tests compare with (the default Gaussian filters the mode as well).
+TRILINEAR = {"kernel": "trilinear", "cell_size": H}
 
 
 def _lattice() -> tuple[np.ndarray, float]:
@@ -35,7 +38,7 @@ def test_regular_lattice_is_the_continuum(pressure_force, mode, wavelength):
     (measured 0.01-0.1%)."""
     x, phi = _lattice()
     settings = CFDDEMSettings.from_mapping({"pressure_force": pressure_force,
-                                            "gas_advection": False})
+                                            "gas_advection": False, **TRILINEAR})
     r = measure(phi, L, mode, wavelength, settings=settings, positions=x, tol=1e-10, dt=0.002)
     assert r["converged"]
     assert r["power_ratio"] == pytest.approx(r["continuum_ratio"], rel=2e-3)
@@ -49,7 +52,7 @@ def test_the_coupling_step_reduces_the_counterflow_by_its_drag_step(pressure_for
     below (measured)."""
     x, phi = _lattice()
     settings = CFDDEMSettings.from_mapping({"gas_advection": False,
-                                            "pressure_force": pressure_force})
+                                            "pressure_force": pressure_force, **TRILINEAR})
     r = measure(phi, L, "compaction", 16.0, settings=settings, positions=x, tol=1e-10)
     assert r["drag_step"] > 0.03
     assert r["power_ratio"] == pytest.approx(r["continuum_ratio"] / (1.0 + r["drag_step"]),
@@ -66,7 +69,7 @@ def test_command_prints_one_json_list(repo, python):
     for r in records:
         assert set(r) >= {"method", "mode", "phi", "box_length", "wavelength", "settings",
                           "power_ratio", "continuum_ratio"}
-        assert r["method"] == "cfd_dem" and r["settings"]["kernel"] == "trilinear"
+        assert r["method"] == "cfd_dem" and r["settings"]["kernel"] == "gaussian"  # default
     assert 0.0 < records[0]["power_ratio"] < 1.0 < records[1]["power_ratio"]
     bad = subprocess.run([python, "-m", "hcsflow", "validate", "cfd-dem-modes", "--box-length",
                           "6", "--wavelength", "4"], cwd=repo, capture_output=True, text=True,

@@ -86,7 +86,8 @@ def gas_solid_runs(tmp_path_factory):
 @pytest.fixture(scope="module")
 def thermal_drag_runs(tmp_path_factory):
     """With the thermal drag of Wylie et al. (``--thermal-drag wylie``): 24 replicates."""
-    return _gas_solid_replicates(tmp_path_factory.mktemp("gs_td"), 24, "--thermal-drag", "wylie")
+    return _gas_solid_replicates(tmp_path_factory.mktemp("gs_td"), 24, "--thermal-drag", "wylie",
+                                 "--kernel", "trilinear")
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +135,8 @@ def test_short_gas_solid_hcs_with_thermal_drag_follows_gtsh(tmp_path):
         procs.append(subprocess.Popen(
             [sys.executable, "-m", "hcsflow", "run", "cfd-dem", "--phi", "0.2", "--restitution",
              "0.9", "--re-t0", "5", "--box-length", "16", "--t-end", "10", "--seed", "11",
-             "--replicate", str(k), "--thermal-drag", "wylie", "--out", str(out)],
+             "--replicate", str(k), "--thermal-drag", "wylie", "--kernel", "trilinear",
+             "--out", str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
         outs.append(out)
     for proc in procs:
@@ -279,6 +281,8 @@ def test_two_mpi_ranks_match_serial_and_conserve_momentum(tmp_path, thermal_drag
     """mpirun -np 2: LIGGGHTS splits the box, the gas fields are summed over ranks."""
     args = ["--phi", 0.2, "--restitution", 0.9, "--re-t0", 5, "--box-length", 10, "--t-end", 2,
             "--seed", 3, "--momentum-log", "--thermal-drag", thermal_drag]
+    if thermal_drag == "wylie":  # the thermal drag works with the trilinear kernel only
+        args += ["--kernel", "trilinear"]
     serial, _ = _run(tmp_path, "serial", *args)
     parallel, _ = _run(tmp_path, "parallel", *args, "--np", 2)
     a, b = read_run(serial), read_run(parallel)

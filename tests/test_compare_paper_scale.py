@@ -1,0 +1,49 @@
+"""``scripts/compare_paper_scale.py``: two reductions side by side. Its null case (a reduction
+against itself reads no change) and a change it must report, on the committed tables of the
+10-replicate CFD-DEM Fig. 1 (``docs/paper-scale/cfd_dem_10_replicates/``)."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "scripts" / "compare_paper_scale.py"
+TABLES = ROOT / "docs" / "paper-scale" / "cfd_dem_10_replicates"
+STUDY = "fig1_cfd_dem_phi03_e08"
+
+
+@pytest.fixture(scope="module")
+def compare():
+    spec = importlib.util.spec_from_file_location("compare_paper_scale", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.compare
+
+
+def test_a_reduction_against_itself_reads_no_change(compare):
+    text = compare(TABLES, TABLES, ("a", "b"), [STUDY])
+    # the README's numbers for this row: L*_c 14 in [12, 16], fraction rule 13.7 [12.7, 14.4]
+    assert "paper rule: a 14 in [12, 16], b 14 in [12, 16]" in text
+    assert "fraction rule: a 13.7 [12.7, 14.4], b 13.7 [12.7, 14.4]" in text
+    rows = [line for line in text.splitlines() if line.startswith("| ") and "L*" not in line]
+    assert len(rows) == 5 and all("| +0.00 |" in r for r in rows)
+    assert "| 16 | 1.57 | 1.57 | +0.00 | unstable | unstable | 9 of 10 | 9 of 10 |" in text
+
+
+def test_a_changed_size_is_reported(compare, tmp_path):
+    other = tmp_path / "other"
+    shutil.copytree(TABLES / "tables", other / "tables")
+    path = other / "tables" / f"{STUDY}_stability.csv"
+    table = pd.read_csv(path)
+    at = table["box_length"] == 12.0
+    table.loc[at, "ratio_c_max"] = 1.05
+    table.loc[at, "state"] = "unstable"
+    table.to_csv(path, index=False)
+    text = compare(TABLES, other, ("a", "b"), [STUDY])
+    assert "| 12 | 0.82 | 1.05 | +0.23 | stable | unstable |" in text
+    assert compare(TABLES, tmp_path / "none", ("a", "b"), [STUDY]) == ""
