@@ -39,6 +39,12 @@ studies:
   - {name: s26_gauss1_cell1_phi03, method: cfd_dem, phi: 0.3, restitution: 0.9, re_t0: 5,
      box_length: [16, 20, 24], replicates: 5, t_end: 200,
      settings: {kernel: gaussian, kernel_width: 1.0, cell_size: 1.0}}
+  # the default's second grid at phi 0.3, e 0.8 (Fig. 1's row, the sizes around its L*_c 11),
+  # paired by replicate with config/paper_cfd_dem.yaml's runs of that row (same states):
+  # scripts/study_cfd_dem_settings.py --pair-sizes
+  - {name: s26_gauss1_cell075_phi03_e08, method: cfd_dem, phi: 0.3, restitution: 0.8, re_t0: 5,
+     box_length: [10, 12, 16], replicates: 10, t_end: 200,
+     settings: {kernel: gaussian, kernel_width: 1.0, cell_size: 0.75}}
   # what a particle sees from its own cell only (no interpolation), as a CFD-DEM can run
   - {name: s26_own_cell, method: cfd_dem, phi: 0.1, restitution: 0.9, re_t0: 5,
      box_length: [36], replicates: 10, t_end: 500, settings: {kernel: cell}}

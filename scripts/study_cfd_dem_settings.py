@@ -15,6 +15,12 @@ second table compares, replicate by replicate, the studies that differ only in o
 grid, and the default against the Gaussian of FWHM 1 d (``PAIRS``, where both have run): the
 change of the replicate-mean R1/R2 with a paired bootstrap interval.
 
+With ``--pair-sizes A_DIR A_STUDY B_DIR B_STUDY`` it prints instead one table for two studies of
+several sizes from the same initial states (for example a setting at phi 0.3 against the same
+condition's Fig. 1 runs): per L*, each study's replicate-mean R1/R2 at t* 200 with its
+bootstrap interval, the paired change, and the replicates of each whose own R1/R2 reaches 1 by
+then.
+
 Usage: ``python scripts/study_cfd_dem_settings.py RESULTS_DIR [--out FILE.md]`` after
 ``snakemake --cores 2 --configfile config/study_cfd_dem_settings.yaml`` (the workflow resumes
 after an interruption; each study is about 18 core-minutes by ``hcsflow estimate``).
@@ -98,12 +104,12 @@ def _ratio_interval(series: list, t: float, mean_of_ratios: bool, samples: int =
     return f"[{lo:.2f}, {hi:.2f}]"
 
 
-def paired_row(runs_a: list, runs_b: list, label: str, samples: int = 2000, seed: int = 0
-               ) -> str:
+def paired_row(runs_a: list, runs_b: list, label: str, samples: int = 2000, seed: int = 0,
+               times: tuple[float, ...] = TIMES) -> str:
     """The change of the replicate-mean R1/R2 (ratio of the means) from setting a to b at
-    t* 200, 300 and 500, with its 90% percentile bootstrap interval over the replicates both
-    have, resampled together (each replicate starts from the same state in both): an interval
-    that excludes 0 is a move beyond the replicate scatter."""
+    ``times`` (t* 200, 300 and 500), with its 90% percentile bootstrap interval over the
+    replicates both have, resampled together (each replicate starts from the same state in
+    both): an interval that excludes 0 is a move beyond the replicate scatter."""
     by_a = {int(r.attrs["replicate"]): r for r in runs_a}
     by_b = {int(r.attrs["replicate"]): r for r in runs_b}
     common = sorted(set(by_a) & set(by_b))
@@ -113,7 +119,7 @@ def paired_row(runs_a: list, runs_b: list, label: str, samples: int = 2000, seed
     sb = [replicate_series(by_b[k], crit) for k in common]
     picks = np.random.default_rng(seed).integers(0, len(common), size=(samples, len(common)))
     cells = []
-    for t in TIMES:
+    for t in times:
         if t > t_end:
             continue
         (a1, a2), (b1, b2) = _at(sa, t), _at(sb, t)
@@ -122,6 +128,44 @@ def paired_row(runs_a: list, runs_b: list, label: str, samples: int = 2000, seed
         lo, hi = np.quantile(boot, [0.05, 0.95], method="inverted_cdf")
         cells.append(f"{diff:+.2f} [{lo:+.2f}, {hi:+.2f}]")
     return f"| {label} | {len(common)} | " + " / ".join(cells) + " |"
+
+
+def _crossings(runs: list, t: float) -> int:
+    """Replicates whose own R1/R2 reaches 1 at or before ``t`` (as the criterion reads it:
+    never at the first output)."""
+    crit = CriteriaOptions(t_end=t)
+    count = 0
+    for r in runs:
+        series = replicate_series(r, crit)
+        count += bool(first_crossing(series.t, series.ratios()["c"]) <= t)
+    return count
+
+
+def paired_sizes(runs_a: list, runs_b: list, labels: tuple[str, str], t: float = 200.0) -> str:
+    """Two multi-size studies from the same initial states, size by size at ``t`` (module doc):
+    Markdown rows ``| L* | a [interval] | b [interval] | change [paired interval] | crossings a
+    | crossings b |``."""
+    def by_size(runs):
+        out: dict[float, list] = {}
+        for r in runs:
+            out.setdefault(float(r.attrs["box_length"]), []).append(r)
+        return out
+    sa, sb = by_size(runs_a), by_size(runs_b)
+    lines = [f"| L* | {labels[0]}: mean R1/R2 at t* {t:g} [90% bootstrap] | {labels[1]} | change "
+             f"[90% paired bootstrap] | replicates crossing by t* {t:g}: {labels[0]} | "
+             f"{labels[1]} |", "|---|---|---|---|---|---|"]
+    crit = CriteriaOptions(t_end=t)
+    for size in sorted(set(sa) & set(sb)):
+        cells = []
+        for runs in (sa[size], sb[size]):
+            series = [replicate_series(r, crit) for r in runs]
+            r1, r2 = _at(series, t)
+            cells.append(f"{r1.mean() / r2.mean():.2f} {_ratio_interval(series, t, False)}")
+        change = paired_row(sa[size], sb[size], "", times=(t,)).split("|")[3].strip()
+        lines.append(f"| {size:g} | {cells[0]} | {cells[1]} | {change} | "
+                     f"{_crossings(sa[size], t)} of {len(sa[size])} | "
+                     f"{_crossings(sb[size], t)} of {len(sb[size])} |")
+    return "\n".join(lines)
 
 
 def row(runs: list, label: str, spectrum: str = "sum", mean_of_ratios: bool = False) -> str:
@@ -160,7 +204,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="the study's results/ directory")
     parser.add_argument("--out", type=Path, help="write the Markdown table here too")
+    parser.add_argument("--pair-sizes", nargs=4, metavar=("A_DIR", "A_STUDY", "B_DIR", "B_STUDY"),
+                        help="compare two multi-size studies size by size (module doc)")
     args = parser.parse_args(argv)
+    if args.pair_sizes:
+        a_dir, a_study, b_dir, b_study = args.pair_sizes
+        runs = [open_runs(run_paths([Path(d) / "runs" / "cfd_dem" / st])[0])
+                for d, st in ((a_dir, a_study), (b_dir, b_study))]
+        print(paired_sizes(runs[0], runs[1], (a_study, b_study)))
+        return 0
     lines = [
         "| setting | replicates | mean R1/R2 at t* 200 / 300 / 500 [90% bootstrap] | "
         "mean crosses 1 at t* | mean t*_vv | replicates crossing by t* 200 | "

@@ -53,3 +53,29 @@ def test_a_change_in_every_replicate_is_seen_with_its_size(study):
     lo, hi = (float(x) for x in interval.strip("[]").split(","))
     assert float(diff) == pytest.approx(0.25, abs=0.005)
     assert 0.0 < lo <= float(diff) <= hi
+
+
+def _sized(replicate: int, box_length: float, r1_scale: float = 1.0) -> xr.Dataset:
+    run = _run(replicate, r1_scale)
+    run.attrs["box_length"] = box_length
+    return run
+
+
+def test_pairs_by_size_read_the_null_case_and_a_change(study):
+    """Two sizes, 6 replicates each. Against itself: no change, no crossings (the largest
+    replicate reads 0.75 at t* 200). With R1 1.4 times larger at L* 12 only: +0.25 there (as
+    above), and one replicate (k = 5: 1.4 (0.55 + 0.001 t) reaches 1 at t* 164) crosses by
+    t* 200, where k = 4 crosses only at t* 214."""
+    a = [_sized(k, size) for size in (8.0, 12.0) for k in range(6)]
+    null = study.paired_sizes(a, a, ("a", "a")).splitlines()
+    assert len(null) == 4
+    for line in null[2:]:
+        cells = _cells(line)
+        assert cells[1] == cells[2] and cells[3] == "+0.00 [+0.00, +0.00]"
+        assert cells[4] == cells[5] == "0 of 6"
+    b = [_sized(k, 8.0) for k in range(6)] + [_sized(k, 12.0, 1.4) for k in range(6)]
+    rows = {float(_cells(line)[0]): _cells(line) for line in
+            study.paired_sizes(a, b, ("a", "b")).splitlines()[2:]}
+    assert rows[8.0][3] == "+0.00 [+0.00, +0.00]"
+    assert float(rows[12.0][3].split()[0]) == pytest.approx(0.25, abs=0.005)
+    assert rows[12.0][4] == "0 of 6" and rows[12.0][5] == "1 of 6"
