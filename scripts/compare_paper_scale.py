@@ -9,7 +9,15 @@ The replicate sets differ in their realisations (round-off alone makes another o
 comparison is unpaired: a size whose largest mean changes by less than the replicate scatter
 (``docs/cfd_dem.md``: 0.1-0.2 at 10 replicates) has not moved.
 
-Usage: ``python scripts/compare_paper_scale.py A_DIR B_DIR [--labels A B] [--studies S ...]``.
+With ``--runs-b RESULTS_DIR`` (the ``results/`` of B's workflow run) each change gets a 90%
+half-width from B's replicates: the bootstrap standard error ``se`` of B's largest mean (over
+B's replicates, seeded), times ``1.645 sqrt(2)``, i.e. assuming A's replicates scatter as B's
+(a reduction keeps no replicate's own series, so A's scatter cannot be resampled); a change
+larger than that is beyond the scatter. (Not a percentile interval: the maximum over time of
+a resampled mean is biased upwards, most where the series is flat and noisy.)
+
+Usage: ``python scripts/compare_paper_scale.py A_DIR B_DIR [--labels A B] [--studies S ...]
+[--runs-b RESULTS_DIR]``.
 """
 
 from __future__ import annotations
@@ -19,7 +27,12 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
+
+from hcsflow.criteria import CriteriaOptions
+from hcsflow.criteria.series import replicate_series
+from hcsflow.output import open_runs, run_paths
 
 
 def _lc(summary: pd.DataFrame) -> str:
@@ -51,6 +64,30 @@ def _fraction_lc(time_table: pd.DataFrame) -> str:
     return f"{lc:.1f} [{edge(lo)}, {edge(hi)}]"
 
 
+def largest_mean_error(runs: list, t_end: float, samples: int = 2000, seed: int = 0
+                       ) -> tuple[float, float]:
+    """The largest replicate-mean R1/R2 (ratio of the means, the paper's CFD-DEM statistic) over
+    t* <= ``t_end`` and its bootstrap standard error over the replicates (seeded)."""
+    crit = CriteriaOptions(t_end=t_end)
+    series = [replicate_series(r, crit) for r in runs]
+    t = series[0].t
+    t = t[t <= t_end]
+    r1 = np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series])
+    r2 = np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series])
+    value = float((r1.mean(0) / r2.mean(0)).max())
+    picks = np.random.default_rng(seed).integers(0, len(runs), size=(samples, len(runs)))
+    boot = (r1[picks].mean(1) / r2[picks].mean(1)).max(axis=1)
+    return value, float(boot.std(ddof=1))
+
+
+def _runs_by_size(results: Path, study: str, method: str = "cfd_dem") -> dict[float, list]:
+    runs = open_runs(run_paths([results / "runs" / method / study])[0])
+    out: dict[float, list] = {}
+    for r in runs:
+        out.setdefault(float(r.attrs["box_length"]), []).append(r)
+    return out
+
+
 def study_tables(folder: Path, study: str) -> dict[str, pd.DataFrame] | None:
     """The three tables of a study in a reduction folder, or None where it has none."""
     t = folder / "tables"
@@ -62,8 +99,10 @@ def study_tables(folder: Path, study: str) -> dict[str, pd.DataFrame] | None:
     return {k: pd.read_csv(p) for k, p in paths.items()}
 
 
-def compare(a: Path, b: Path, labels: tuple[str, str], studies: list[str]) -> str:
-    """The Markdown comparison of the studies both folders hold."""
+def compare(a: Path, b: Path, labels: tuple[str, str], studies: list[str],
+            runs_b: Path | None = None) -> str:
+    """The Markdown comparison of the studies both folders hold (with ``runs_b``, B's
+    bootstrap intervals, module doc)."""
     out = []
     for study in studies:
         ta, tb = study_tables(a, study), study_tables(b, study)
@@ -76,10 +115,12 @@ def compare(a: Path, b: Path, labels: tuple[str, str], studies: list[str]) -> st
         out.append(f"`L*_c`, paper rule: {labels[0]} {_lc(ta['summary'])}, {labels[1]} "
                    f"{_lc(tb['summary'])}; fraction rule: {labels[0]} "
                    f"{_fraction_lc(ta['time'])}, {labels[1]} {_fraction_lc(tb['time'])}.\n")
-        out.append(f"| L* | largest mean R1/R2: {labels[0]} | {labels[1]} | change | verdict: "
-                   f"{labels[0]} | {labels[1]} | replicates clustered: {labels[0]} | "
+        sized = _runs_by_size(runs_b, study) if runs_b is not None else {}
+        extra = " 90% half-width | beyond the scatter |" if sized else ""
+        out.append(f"| L* | largest mean R1/R2: {labels[0]} | {labels[1]} | change |{extra} "
+                   f"verdict: {labels[0]} | {labels[1]} | replicates clustered: {labels[0]} | "
                    f"{labels[1]} |")
-        out.append("|---|---|---|---|---|---|---|---|")
+        out.append("|---" * (10 if sized else 8) + "|")
         sa = ta["stability"].set_index("box_length")
         sb = tb["stability"].set_index("box_length")
         for size in sorted(set(sa.index) | set(sb.index)):
@@ -90,8 +131,18 @@ def compare(a: Path, b: Path, labels: tuple[str, str], studies: list[str]) -> st
                 return "-" if r is None else fmt.format(r[key])
             change = ("-" if ra is None or rb is None
                       else f"{rb['ratio_c_max'] - ra['ratio_c_max']:+.2f}")
+            boot = ""
+            if sized:
+                if size in sized and ra is not None and rb is not None:
+                    _, se = largest_mean_error(sized[size], t_end)
+                    half = 1.645 * math.sqrt(2.0) * se
+                    beyond = abs(rb["ratio_c_max"] - ra["ratio_c_max"]) > half
+                    boot = f" {half:.2f} | {'**yes**' if beyond else 'no'} |"
+                else:
+                    boot = " - | - |"
             out.append(
-                f"| {size:g} | {cell(ra, 'ratio_c_max')} | {cell(rb, 'ratio_c_max')} | {change} | "
+                f"| {size:g} | {cell(ra, 'ratio_c_max')} | {cell(rb, 'ratio_c_max')} | {change} |"
+                f"{boot} "
                 f"{cell(ra, 'state', '{}')} | {cell(rb, 'state', '{}')} | "
                 f"{cell(ra, 'n_replicates_unstable', '{:d}')} of {cell(ra, 'n_replicates', '{:d}')}"
                 f" | {cell(rb, 'n_replicates_unstable', '{:d}')} of "
@@ -105,12 +156,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("a", type=Path)
     p.add_argument("b", type=Path)
     p.add_argument("--labels", nargs=2, default=("A", "B"))
+    p.add_argument("--runs-b", type=Path, default=None,
+                   help="B's results/ directory: bootstrap intervals of B's largest means")
     p.add_argument("--studies", nargs="+", default=None,
                    help="study names (default: every study with a stability table in B)")
     args = p.parse_args(argv)
     studies = args.studies or sorted(
         q.name.removesuffix("_stability.csv") for q in (args.b / "tables").glob("*_stability.csv"))
-    text = compare(args.a, args.b, tuple(args.labels), studies)
+    text = compare(args.a, args.b, tuple(args.labels), studies, args.runs_b)
     if not text:
         print(f"no study has tables in both {args.a} and {args.b}", file=sys.stderr)
         return 1
