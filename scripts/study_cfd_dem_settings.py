@@ -202,7 +202,8 @@ def row(runs: list, label: str, spectrum: str = "sum", mean_of_ratios: bool = Fa
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results", type=Path, help="the study's results/ directory")
+    parser.add_argument("results", type=Path, nargs="?",
+                        help="the study's results/ directory (not with --pair-sizes)")
     parser.add_argument("--out", type=Path, help="write the Markdown table here too")
     parser.add_argument("--pair-sizes", nargs=4, metavar=("A_DIR", "A_STUDY", "B_DIR", "B_STUDY"),
                         help="compare two multi-size studies size by size (module doc)")
@@ -213,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
                 for d, st in ((a_dir, a_study), (b_dir, b_study))]
         print(paired_sizes(runs[0], runs[1], (a_study, b_study)))
         return 0
+    if args.results is None:
+        parser.error("RESULTS_DIR is required (or --pair-sizes)")
     lines = [
         "| setting | replicates | mean R1/R2 at t* 200 / 300 / 500 [90% bootstrap] | "
         "mean crosses 1 at t* | mean t*_vv | replicates crossing by t* 200 | "
