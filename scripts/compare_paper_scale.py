@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from hcsflow.criteria import CriteriaOptions
-from hcsflow.criteria.series import replicate_series
+from hcsflow.criteria.series import mass_modes_at, replicate_series, runs_by_size
 from hcsflow.output import open_runs, run_paths
 
 
@@ -72,8 +72,7 @@ def largest_mean_error(runs: list, t_end: float, samples: int = 2000, seed: int 
     series = [replicate_series(r, crit) for r in runs]
     t = series[0].t
     t = t[t <= t_end]
-    r1 = np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series])
-    r2 = np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series])
+    r1, r2 = mass_modes_at(series, t)
     value = float((r1.mean(0) / r2.mean(0)).max())
     picks = np.random.default_rng(seed).integers(0, len(runs), size=(samples, len(runs)))
     boot = (r1[picks].mean(1) / r2[picks].mean(1)).max(axis=1)
@@ -81,11 +80,7 @@ def largest_mean_error(runs: list, t_end: float, samples: int = 2000, seed: int 
 
 
 def _runs_by_size(results: Path, study: str, method: str = "cfd_dem") -> dict[float, list]:
-    runs = open_runs(run_paths([results / "runs" / method / study])[0])
-    out: dict[float, list] = {}
-    for r in runs:
-        out.setdefault(float(r.attrs["box_length"]), []).append(r)
-    return out
+    return runs_by_size(open_runs(run_paths([results / "runs" / method / study])[0]))
 
 
 def study_tables(folder: Path, study: str) -> dict[str, pd.DataFrame] | None:

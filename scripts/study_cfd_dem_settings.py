@@ -36,7 +36,13 @@ from pathlib import Path
 import numpy as np
 
 from hcsflow.criteria import CriteriaOptions, assess
-from hcsflow.criteria.series import first_crossing, mean_series, replicate_series
+from hcsflow.criteria.series import (
+    first_crossing,
+    mass_modes_at,
+    mean_series,
+    replicate_series,
+    runs_by_size,
+)
 from hcsflow.criteria.survival import Onsets, fraction_at
 from hcsflow.output import open_runs, run_paths
 
@@ -85,17 +91,11 @@ def _fraction_interval(onsets: Onsets, t: float, samples: int = 2000, seed: int 
     return f, float(lo), float(hi)
 
 
-def _at(series: list, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """Each replicate's R1 and R2 at ``t`` (linear in time between outputs)."""
-    return (np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series]),
-            np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series]))
-
-
 def _ratio_interval(series: list, t: float, mean_of_ratios: bool, samples: int = 2000,
                     seed: int = 0) -> str:
     """90% percentile bootstrap interval over replicates of the replicate-mean R1/R2 at ``t``
     (the ratio of the means, or the mean of the ratios)."""
-    r1, r2 = _at(series, t)
+    r1, r2 = mass_modes_at(series, t)
     rng = np.random.default_rng(seed)
     picks = rng.integers(0, r1.size, size=(samples, r1.size))
     boot = ((r1 / r2)[picks].mean(axis=1) if mean_of_ratios
@@ -122,7 +122,7 @@ def paired_row(runs_a: list, runs_b: list, label: str, samples: int = 2000, seed
     for t in times:
         if t > t_end:
             continue
-        (a1, a2), (b1, b2) = _at(sa, t), _at(sb, t)
+        (a1, a2), (b1, b2) = mass_modes_at(sa, t), mass_modes_at(sb, t)
         diff = b1.mean() / b2.mean() - a1.mean() / a2.mean()
         boot = b1[picks].mean(1) / b2[picks].mean(1) - a1[picks].mean(1) / a2[picks].mean(1)
         lo, hi = np.quantile(boot, [0.05, 0.95], method="inverted_cdf")
@@ -145,12 +145,7 @@ def paired_sizes(runs_a: list, runs_b: list, labels: tuple[str, str], t: float =
     """Two multi-size studies from the same initial states, size by size at ``t`` (module doc):
     Markdown rows ``| L* | a [interval] | b [interval] | change [paired interval] | crossings a
     | crossings b |``."""
-    def by_size(runs):
-        out: dict[float, list] = {}
-        for r in runs:
-            out.setdefault(float(r.attrs["box_length"]), []).append(r)
-        return out
-    sa, sb = by_size(runs_a), by_size(runs_b)
+    sa, sb = runs_by_size(runs_a), runs_by_size(runs_b)
     lines = [f"| L* | {labels[0]}: mean R1/R2 at t* {t:g} [90% bootstrap] | {labels[1]} | change "
              f"[90% paired bootstrap] | replicates crossing by t* {t:g}: {labels[0]} | "
              f"{labels[1]} |", "|---|---|---|---|---|---|"]
@@ -159,7 +154,7 @@ def paired_sizes(runs_a: list, runs_b: list, labels: tuple[str, str], t: float =
         cells = []
         for runs in (sa[size], sb[size]):
             series = [replicate_series(r, crit) for r in runs]
-            r1, r2 = _at(series, t)
+            r1, r2 = mass_modes_at(series, t)
             cells.append(f"{r1.mean() / r2.mean():.2f} {_ratio_interval(series, t, False)}")
         change = paired_row(sa[size], sb[size], "", times=(t,)).split("|")[3].strip()
         lines.append(f"| {size:g} | {cells[0]} | {cells[1]} | {change} | "

@@ -189,6 +189,24 @@ def group_by_condition(
     return dict(sorted(groups.items()))
 
 
+def runs_by_size(runs: Sequence[xr.Dataset]) -> dict[float, list[xr.Dataset]]:
+    """Runs grouped by their ``box_length`` attribute (L*, in particle diameters), sizes in
+    ascending order, runs in their given order within a size."""
+    groups: dict[float, list[xr.Dataset]] = {}
+    for run in runs:
+        groups.setdefault(key_float(run.attrs["box_length"]), []).append(run)
+    return dict(sorted(groups.items()))
+
+
+def mass_modes_at(series: Sequence[Series], t: float | np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Each replicate's ``R1`` and ``R2`` (modes 1 and 2 of its mass spectrum, dimensionless) at
+    ``t`` (t*, linear in time between outputs): two arrays of shape (n_replicates,) for a
+    scalar ``t``, (n_replicates, n_t) for an array."""
+    return (np.array([np.interp(t, s.t, s.mass[:, 0]) for s in series]),
+            np.array([np.interp(t, s.t, s.mass[:, 1]) for s in series]))
+
+
 def _common_grid(runs: Sequence[xr.Dataset]) -> np.ndarray:
     """The runs' shared output times, or the union of their times over the common time span."""
     grids = [np.asarray(r["t_star"].values, dtype=float) for r in runs]
