@@ -25,7 +25,13 @@ about 1.8 core-hours); its run files are far too large to commit. This script wr
   and the software versions.
 
 Usage: ``python scripts/reduce_paper_scale.py RESULTS_DIR --config config/paper_cfd_dem.yaml
---commit HASH [--out docs/paper-scale]``.
+--commit HASH [--out docs/paper-scale] [--only STUDY ...]``.
+
+With ``--only`` only the named studies are read from ``RESULTS_DIR``; the config's other studies
+must already be reduced in ``--out`` (their three tables there), and the figures are drawn from
+all of them. ``provenance_<method>.json`` then keeps each study's own commit (``commits``), so a
+folder can gather studies run at different commits, as when a study is added after the run
+files of the others are gone.
 """
 
 from __future__ import annotations
@@ -148,6 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", type=Path, required=True, help="the config that ran it")
     parser.add_argument("--commit", required=True, help="the commit that ran it")
     parser.add_argument("--out", type=Path, default=Path("docs/paper-scale"))
+    parser.add_argument("--only", nargs="+", metavar="STUDY",
+                        help="reduce only these studies of the config; the others' tables must "
+                             "be in --out already")
     args = parser.parse_args(argv)
 
     import yaml
@@ -159,22 +168,39 @@ def main(argv: list[str] | None = None) -> int:
     if len(methods) != 1:
         raise SystemExit(f"one method per paper-scale config, got {methods}")
     method = methods[0]
+    reduced = studies if args.only is None else list(dict.fromkeys(args.only))
+    unknown = [s for s in reduced if s not in by_name]
+    if unknown:
+        raise SystemExit(f"--only: {unknown} not studies of {args.config} (it has {studies})")
+    kept = [s for s in studies if s not in reduced]
+    missing = [s for s in kept for kind in ("critical_size", "stability", "critical_size_time")
+               if not (args.out / "tables" / f"{s}_{kind}.csv").exists()]
+    if missing:
+        raise SystemExit(f"--only: the tables of {sorted(set(missing))} are not in "
+                         f"{args.out / 'tables'}; reduce them from their run files first")
     args.out.mkdir(parents=True, exist_ok=True)
-    copy_tables(args.results, studies, args.out)
+    copy_tables(args.results, reduced, args.out)
     summaries = [args.out / "tables" / f"{s}_critical_size.csv" for s in studies]
     fig = f"fig1_{method}"
     fig1_critical_size_phi(summaries, [args.out / f"{fig}.png", args.out / f"{fig}.svg"],
                            re_t0=5.0, restitutions=(0.9, 0.8), data=args.out / f"{fig}.csv")
-    timed = time_tables(args.results, config, method, args.out)
+    time_tables(args.results, {**config, "studies": [by_name[s] for s in reduced]}, method,
+                args.out)
+    timed = [args.out / "tables" / f"{s}_critical_size_time.csv" for s in studies]
     critical_size_time_figure(timed, [args.out / f"critical_size_time_{method}.png"],
                               data=args.out / f"critical_size_time_{method}.csv")
-    if STUDY_PHI01_E09 in studies:
+    if STUDY_PHI01_E09 in reduced:
         phi01_tables(open_runs(run_files(args.results, STUDY_PHI01_E09, method,
                                          int(by_name[STUDY_PHI01_E09]["replicates"]))),
                      args.out)
     shutil.copy2(args.config, args.out / f"config_{method}.yaml")
-    (args.out / f"provenance_{method}.json").write_text(json.dumps(
+    provenance = args.out / f"provenance_{method}.json"
+    before = json.loads(provenance.read_text()) if provenance.exists() else {}
+    commits = {s: before.get("commits", {}).get(s, before.get("commit")) for s in kept}
+    commits.update({s: args.commit for s in reduced})
+    provenance.write_text(json.dumps(
         {"commit": args.commit, "config": f"config_{method}.yaml", "studies": studies,
+         "reduced": reduced, "commits": {s: commits[s] for s in studies},
          "software": software_versions()}, indent=2, default=str) + "\n")
     print(f"wrote {args.out}")
     return 0

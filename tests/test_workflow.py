@@ -4,6 +4,7 @@ the report, which a headless Chromium opens."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 
 import pandas as pd
@@ -120,6 +121,31 @@ def test_paper_scale_reduction_writes_the_time_tables(repo, python, workdir, tmp
         assert (out / "tables" / f"dem_tiny_{name}.csv").is_file(), name
     assert (out / "critical_size_time_cfd_dem.png").stat().st_size > 5000
     assert '"commit": "abc123"' in (out / "provenance_cfd_dem.json").read_text()
+
+    # --only: a second study whose run files are gone keeps its tables and its commit
+    tables = out / "tables"
+    for name in ("critical_size", "stability", "critical_size_time"):
+        table = pd.read_csv(tables / f"dem_tiny_{name}.csv")
+        if "phi" in table:  # another condition: the figures take one study per condition
+            table["phi"] = 0.3
+        table.to_csv(tables / f"dem_gone_{name}.csv", index=False)
+    gone = {**TINY["studies"][0], "name": "dem_gone", "phi": 0.3}
+    cfg.write_text(yaml.safe_dump({**TINY, "studies": [TINY["studies"][0], gone]}))
+    prov = out / "provenance_cfd_dem.json"
+    prov.write_text(prov.read_text().replace('"commit": "abc123"', '"commit": "old456"'))
+    reduce = [python, str(repo / "scripts/reduce_paper_scale.py"), str(workdir / "results"),
+              "--config", str(cfg), "--commit", "new789", "--out", str(out)]
+    proc = subprocess.run([*reduce, "--only", "dem_tiny"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    provenance = json.loads(prov.read_text())
+    assert provenance["commits"] == {"dem_tiny": "new789", "dem_gone": "old456"}
+    assert provenance["reduced"] == ["dem_tiny"]
+    # without its tables, the kept study is named before anything is written
+    (tables / "dem_gone_critical_size_time.csv").unlink()
+    proc = subprocess.run([*reduce, "--only", "dem_tiny"], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode != 0 and "dem_gone" in proc.stderr
 
 
 def test_same_initial_state_feeds_every_method(workdir):
