@@ -193,7 +193,9 @@ def main(argv: list[str] | None = None) -> int:
         phi01_tables(open_runs(run_files(args.results, STUDY_PHI01_E09, method,
                                          int(by_name[STUDY_PHI01_E09]["replicates"]))),
                      args.out)
-    shutil.copy2(args.config, args.out / f"config_{method}.yaml")
+    config_copy = args.out / f"config_{method}.yaml"
+    if not (config_copy.exists() and config_copy.samefile(args.config)):
+        shutil.copy2(args.config, config_copy)
     provenance = args.out / f"provenance_{method}.json"
     before = json.loads(provenance.read_text()) if provenance.exists() else {}
     commits = {s: before.get("commits", {}).get(s, before.get("commit")) for s in kept}
