@@ -8,7 +8,7 @@ initial state is never an onset (:func:`onset`). ``t*`` is in ``d/sqrt(T0)`` thr
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -183,18 +183,21 @@ def group_by_condition(
     runs: Sequence[xr.Dataset],
 ) -> dict[tuple[str, float, float, float, float], list[xr.Dataset]]:
     """Runs grouped by :func:`condition_key`, groups in sorted key order."""
-    groups: dict[tuple[str, float, float, float, float], list[xr.Dataset]] = {}
-    for run in runs:
-        groups.setdefault(condition_key(run), []).append(run)
-    return dict(sorted(groups.items()))
+    return _grouped(runs, condition_key)
 
 
 def runs_by_size(runs: Sequence[xr.Dataset]) -> dict[float, list[xr.Dataset]]:
     """Runs grouped by their ``box_length`` attribute (L*, in particle diameters), sizes in
     ascending order, runs in their given order within a size."""
-    groups: dict[float, list[xr.Dataset]] = {}
+    return _grouped(runs, lambda run: key_float(run.attrs["box_length"]))
+
+
+def _grouped(runs: Sequence[xr.Dataset], key: Callable[[xr.Dataset], Any]
+             ) -> dict[Any, list[xr.Dataset]]:
+    """Runs grouped by ``key(run)``, groups in sorted key order, runs in their given order."""
+    groups: dict[Any, list[xr.Dataset]] = {}
     for run in runs:
-        groups.setdefault(key_float(run.attrs["box_length"]), []).append(run)
+        groups.setdefault(key(run), []).append(run)
     return dict(sorted(groups.items()))
 
 
