@@ -181,6 +181,7 @@ def _cmd_methods_table(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from hcsflow._atomic import atomic_path
+    from hcsflow.criteria.tables import study_table
     from hcsflow.schema import ConfigError
     from hcsflow.tables import methods_frame, methods_markdown
 
@@ -189,7 +190,7 @@ def _cmd_methods_table(args: argparse.Namespace) -> int:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"--summaries: {path} is not a file")
-        study = path.name.removesuffix(".csv").removesuffix("_critical_size")
+        study = path.name.removesuffix(study_table("", "summary"))
         summaries[study] = pd.read_csv(path)
     df = methods_frame(summaries)
     with atomic_path(args.out) as tmp:

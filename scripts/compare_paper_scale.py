@@ -32,6 +32,7 @@ import pandas as pd
 
 from hcsflow.criteria import CriteriaOptions
 from hcsflow.criteria.series import mass_modes_at, replicate_series, runs_by_size
+from hcsflow.criteria.tables import study_table
 from hcsflow.output import open_runs, run_paths
 
 
@@ -86,9 +87,9 @@ def _runs_by_size(results: Path, study: str, method: str = "cfd_dem") -> dict[fl
 def study_tables(folder: Path, study: str) -> dict[str, pd.DataFrame] | None:
     """The three tables of a study in a reduction folder, or None where it has none."""
     t = folder / "tables"
-    paths = {"stability": t / f"{study}_stability.csv",
-             "summary": t / f"{study}_critical_size.csv",
-             "time": t / f"{study}_critical_size_time.csv"}
+    paths = {"stability": t / study_table(study, "sizes"),
+             "summary": t / study_table(study, "summary"),
+             "time": t / study_table(study, "time")}
     if not all(p.exists() for p in paths.values()):
         return None
     return {k: pd.read_csv(p) for k, p in paths.items()}
@@ -156,8 +157,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--studies", nargs="+", default=None,
                    help="study names (default: every study with a stability table in B)")
     args = p.parse_args(argv)
+    sizes_suffix = study_table("", "sizes")
     studies = args.studies or sorted(
-        q.name.removesuffix("_stability.csv") for q in (args.b / "tables").glob("*_stability.csv"))
+        q.name.removesuffix(sizes_suffix) for q in (args.b / "tables").glob("*" + sizes_suffix))
     text = compare(args.a, args.b, tuple(args.labels), studies, args.runs_b)
     if not text:
         print(f"no study has tables in both {args.a} and {args.b}", file=sys.stderr)

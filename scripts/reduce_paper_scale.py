@@ -47,6 +47,7 @@ import pandas as pd
 
 from hcsflow.config import prepare_config
 from hcsflow.criteria import assess_tables, write_tables
+from hcsflow.criteria.tables import STUDY_TABLES, study_table
 from hcsflow.figures.critical_size import fig1_critical_size_phi
 from hcsflow.figures.critical_size_time import critical_size_time_figure
 from hcsflow.figures.diagnostics import diagnostics
@@ -78,8 +79,8 @@ def copy_tables(results: Path, studies: list[str], out: Path) -> list[Path]:
     tables.mkdir(parents=True, exist_ok=True)
     copied = []
     for study in studies:
-        for kind in ("critical_size", "stability"):
-            src = results / "tables" / f"{study}_{kind}.csv"
+        for role in ("summary", "sizes"):
+            src = results / "tables" / study_table(study, role)
             if not src.exists():
                 raise SystemExit(f"missing {src}: has the study finished?")
             copied.append(Path(shutil.copy2(src, tables / src.name)))
@@ -95,11 +96,12 @@ def time_tables(results: Path, config: dict, method: str, out: Path) -> list[Pat
         t_end = criteria.pop("t_end")
         runs = open_runs(run_files(results, study["name"], method, int(study["replicates"])))
         name = out / "tables" / study["name"]
-        write_tables(runs, None, None, time_csv=f"{name}_critical_size_time.csv",
+        time_csv = out / "tables" / study_table(study["name"], "time")
+        write_tables(runs, None, None, time_csv=time_csv,
                      onsets_csv=f"{name}_onsets.csv",
                      fractions_csv=f"{name}_fraction_clustered.csv", with_fraction=True,
                      t_end=t_end, **{k: v for k, v in criteria.items() if v is not None})
-        written.append(Path(f"{name}_critical_size_time.csv"))
+        written.append(time_csv)
     return written
 
 
@@ -173,20 +175,20 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         raise SystemExit(f"--only: {unknown} not studies of {args.config} (it has {studies})")
     kept = [s for s in studies if s not in reduced]
-    missing = [s for s in kept for kind in ("critical_size", "stability", "critical_size_time")
-               if not (args.out / "tables" / f"{s}_{kind}.csv").exists()]
+    missing = [s for s in kept for role in STUDY_TABLES
+               if not (args.out / "tables" / study_table(s, role)).exists()]
     if missing:
         raise SystemExit(f"--only: the tables of {sorted(set(missing))} are not in "
                          f"{args.out / 'tables'}; reduce them from their run files first")
     args.out.mkdir(parents=True, exist_ok=True)
     copy_tables(args.results, reduced, args.out)
-    summaries = [args.out / "tables" / f"{s}_critical_size.csv" for s in studies]
+    summaries = [args.out / "tables" / study_table(s, "summary") for s in studies]
     fig = f"fig1_{method}"
     fig1_critical_size_phi(summaries, [args.out / f"{fig}.png", args.out / f"{fig}.svg"],
                            re_t0=5.0, restitutions=(0.9, 0.8), data=args.out / f"{fig}.csv")
     time_tables(args.results, {**config, "studies": [by_name[s] for s in reduced]}, method,
                 args.out)
-    timed = [args.out / "tables" / f"{s}_critical_size_time.csv" for s in studies]
+    timed = [args.out / "tables" / study_table(s, "time") for s in studies]
     critical_size_time_figure(timed, [args.out / f"critical_size_time_{method}.png"],
                               data=args.out / f"critical_size_time_{method}.csv")
     if STUDY_PHI01_E09 in reduced:

@@ -16,6 +16,18 @@ from hcsflow.criteria.options import OPTION_COLUMNS
 from hcsflow.criteria.verdicts import assess_tables
 from hcsflow.provenance import netcdf_attrs, software_versions
 
+#: The workflow's three tables of a study (``results/tables/<study>_<suffix>.csv``), by role:
+#: the verdict and ``L*_c`` per condition, the verdict per size, and ``L*_c(t*)``.
+STUDY_TABLES: dict[str, str] = {"summary": "critical_size", "sizes": "stability",
+                                "time": "critical_size_time"}
+
+
+def study_table(study: str, role: str) -> str:
+    """The file name of ``study``'s table of ``role`` (a key of :data:`STUDY_TABLES`)."""
+    if role not in STUDY_TABLES:
+        raise ValueError(f"table role {role!r}: one of {sorted(STUDY_TABLES)}")
+    return f"{study}_{STUDY_TABLES[role]}.csv"
+
 
 def write_tables(
     runs: Sequence[xr.Dataset],

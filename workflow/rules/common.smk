@@ -48,6 +48,7 @@ def theory_outputs():
 # ----------------------------------------------------------------------------------------------
 from hcsflow.backends import BACKENDS
 from hcsflow.config import exact_label, iter_cases, method_settings
+from hcsflow.criteria.tables import study_table
 from hcsflow.run import run_spec
 from hcsflow.snapshot import final_state_path
 
@@ -121,7 +122,8 @@ def study_outputs():
     """Stability tables of every study in the config, and the methods side by side."""
     out = []
     for name in STUDIES:
-        out += [f"results/tables/{name}_stability.csv", f"results/tables/{name}_critical_size.csv"]
+        out += [f"results/tables/{study_table(name, 'sizes')}",
+                f"results/tables/{study_table(name, 'summary')}"]
     return out + ["results/tables/methods.csv"]
 
 
@@ -173,15 +175,15 @@ def _figure_studies():
 
 
 def critical_size_tables():
-    return [f"results/tables/{name}_critical_size.csv" for name in _figure_studies()]
+    return [f"results/tables/{study_table(name, 'summary')}" for name in _figure_studies()]
 
 
 def critical_size_time_tables():
-    return [f"results/tables/{name}_critical_size_time.csv" for name in STUDIES]
+    return [f"results/tables/{study_table(name, 'time')}" for name in STUDIES]
 
 
 def stability_tables():
-    return [f"results/tables/{name}_stability.csv" for name in STUDIES]
+    return [f"results/tables/{study_table(name, 'sizes')}" for name in STUDIES]
 
 
 #: (study, condition label) -> the run files of that condition, for the diagnostics figures

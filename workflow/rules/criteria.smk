@@ -24,13 +24,13 @@ rule stability:
     input:
         lambda w: run_files(STUDIES[w.study]),
     output:
-        sizes=report("results/tables/{study}_stability.csv", category="Stability",
+        sizes=report("results/tables/" + study_table("{study}", "sizes"), category="Stability",
                      subcategory="{study}", caption="../report/stability.rst"),
-        summary=report("results/tables/{study}_critical_size.csv", category="Stability",
+        summary=report("results/tables/" + study_table("{study}", "summary"), category="Stability",
                        subcategory="{study}", caption="../report/critical_size.rst"),
         nc="results/tables/{study}_stability.nc",
         replicates="results/tables/{study}_replicates.csv",
-        time=report("results/tables/{study}_critical_size_time.csv", category="Stability",
+        time=report("results/tables/" + study_table("{study}", "time"), category="Stability",
                     subcategory="{study}", caption="../report/critical_size_time_table.rst"),
         onsets="results/tables/{study}_onsets.csv",
         fractions="results/tables/{study}_fraction_clustered.csv",
