@@ -66,8 +66,9 @@ def fluid_mlups(size: int, dtype: str = "float64", device: str = "cpu", steps: i
 
 def full_step_mlups(size: int, phi: float, resolution: int = 8, dtype: str = "float64",
                     device: str = "cpu", steps: int = 20, repeats: int = 3,
-                    seed: int = 1) -> dict[str, Any]:
-    """MLUPS of the full DNS step with spheres at solids fraction ``phi`` (Re_T0 = 5, e = 0.9)."""
+                    seed: int = 1, boundary: str = "bounce_back") -> dict[str, Any]:
+    """MLUPS of the full DNS step with spheres at solids fraction ``phi`` (Re_T0 = 5, e = 0.9);
+    ``boundary`` as :class:`.solver.Simulation`'s."""
     from hcsflow.backends.dns.solver import Simulation, dns_units
     from hcsflow.placement import random_state
 
@@ -79,7 +80,8 @@ def full_step_mlups(size: int, phi: float, resolution: int = 8, dtype: str = "fl
     sim = Simulation((size,) * 3, pos * resolution, vel * units.velocity_scale,
                      radius=units.radius, nu=units.nu, mass=units.mass, inertia=units.inertia,
                      restitution=0.9, lub_cutoff=units.lub_cutoff,
-                     lub_epsilon=units.epsilon * resolution, dtype=dtype, device=device)
+                     lub_epsilon=units.epsilon * resolution, dtype=dtype, device=device,
+                     boundary=boundary)
     seconds = _time_steps(sim.step, sim.ops.synchronize, steps, repeats)
     return {"mlups": size**3 * steps / seconds / 1e6, "n_particles": sim.n_particles,
             "box_length": box_length}
@@ -122,7 +124,7 @@ def bench_lbm(size: int = 64, dtype: str = "float64", *, device: str = "cpu", st
 
 def bench_coupled(phi: float = 0.3, box_length: float = 8.0, resolution: int = 10,
                   dtype: str = "float64", device: str = "cpu", steps: int = 10,
-                  repeats: int = 3) -> dict[str, Any]:
+                  repeats: int = 3, boundary: str = "bounce_back") -> dict[str, Any]:
     """The coupled DNS step against the fluid sweep on the same box, in this process.
 
     The box is ``box_length`` diameters of ``resolution`` nodes per side (``n = L* d`` nodes,
@@ -131,7 +133,9 @@ def bench_coupled(phi: float = 0.3, box_length: float = 8.0, resolution: int = 1
     box; ``coupled_mlups``: the full step (links and bounce-back, masked stream-collide,
     lubrication, collisions, solid map with refill); ``ratio = coupled/fluid`` (1 would be a
     coupling that costs nothing). Best of ``repeats`` runs of ``steps`` steps each. MLUPS count
-    every node of the box, solid ones included.
+    every node of the box, solid ones included. ``boundary``: ``bounce_back`` (the step just
+    described) or ``psm`` (:mod:`.psm`: the solid collision blended into the sweep, lubrication,
+    collisions and the weights recomputed, no links and no refill).
     """
     import numba
 
@@ -142,11 +146,12 @@ def bench_coupled(phi: float = 0.3, box_length: float = 8.0, resolution: int = 1
                          "a whole number of nodes, at least 8")
     size = int(round(size))
     fluid = fluid_mlups(size, dtype, device, steps, repeats)
-    full = full_step_mlups(size, phi, resolution, dtype, device, steps, repeats)
+    full = full_step_mlups(size, phi, resolution, dtype, device, steps, repeats,
+                           boundary=boundary)
     return {"fluid_mlups": fluid, "coupled_mlups": full["mlups"],
             "ratio": full["mlups"] / fluid, "phi": phi, "box_length": float(box_length),
             "resolution": resolution, "threads": numba.get_num_threads(), "nodes": size**3,
             "n_particles": full["n_particles"], "dtype": dtype, "device": device,
-            "steps": steps, "repeats": repeats,
+            "steps": steps, "repeats": repeats, "boundary": boundary,
             "ms_per_fluid_step": size**3 / fluid / 1e3,
             "ms_per_coupled_step": size**3 / full["mlups"] / 1e3}

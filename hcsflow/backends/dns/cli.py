@@ -33,7 +33,7 @@ def _cmd_drag(args: argparse.Namespace) -> int:
 
     with _refused_as_config_error():
         out = drag_validation(args.phi, args.resolution, nu=args.nu, magic=args.magic,
-                              dtype=args.dtype, device=args.device)
+                              dtype=args.dtype, device=args.device, boundary=args.boundary)
     _print(out, args.json)
     return 0
 
@@ -66,7 +66,7 @@ def _cmd_momentum(args: argparse.Namespace) -> int:
 
     with _refused_as_config_error():
         out = momentum_check(args.steps, galilean=args.galilean_correction, dtype=args.dtype,
-                             device=args.device)
+                             device=args.device, boundary=args.boundary)
     _print(out, args.json)
     return 0
 
@@ -87,7 +87,8 @@ def _cmd_bench_coupled(args: argparse.Namespace) -> int:
 
     with _refused_as_config_error():
         out = bench_coupled(args.phi, args.box_length, args.resolution, args.dtype,
-                            device=args.device, steps=args.steps, repeats=args.repeats)
+                            device=args.device, steps=args.steps, repeats=args.repeats,
+                            boundary=args.boundary)
     _print(out, args.json)
     return 0
 
@@ -98,6 +99,13 @@ def _print(out: dict[str, Any], as_json: bool) -> None:
     else:
         for key, value in out.items():
             print(f"{key}: {value}")
+
+
+def _boundary_arg(p: argparse.ArgumentParser) -> None:
+    from hcsflow.backends.dns.solver import BOUNDARIES
+
+    p.add_argument("--boundary", choices=list(BOUNDARIES), default=BOUNDARIES[0],
+                   help="link bounce-back (default) or the partially saturated method (CPU)")
 
 
 def _lattice_args(p: argparse.ArgumentParser) -> None:
@@ -119,6 +127,7 @@ def register_cli(validate: Any, bench: Any) -> None:
     v.add_argument("--resolution", type=int, default=10, help="nodes per diameter (default 10)")
     v.add_argument("--nu", type=float, default=1.0 / 6.0, help="lattice viscosity (default 1/6)")
     _lattice_args(v)
+    _boundary_arg(v)
     v.set_defaults(func=_cmd_drag)
 
     v = validate.add_parser("dns-random-drag",
@@ -153,6 +162,7 @@ def register_cli(validate: Any, bench: Any) -> None:
     v.add_argument("--galilean-correction", action="store_true",
                    help="with the Wen et al. correction (not conservative)")
     _lattice_args(v)
+    _boundary_arg(v)
     v.set_defaults(func=_cmd_momentum)
 
     b = bench.add_parser("lbm", help="MLUPS of the D3Q19 TRT kernel (fluid only or full step)")
@@ -173,4 +183,5 @@ def register_cli(validate: Any, bench: Any) -> None:
     b.add_argument("--steps", type=int, default=10, help="timed steps per run (default 10)")
     b.add_argument("--repeats", type=int, default=3, help="runs, the best kept (default 3)")
     _lattice_args(b)
+    _boundary_arg(b)
     b.set_defaults(func=_cmd_bench_coupled)

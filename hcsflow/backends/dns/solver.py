@@ -33,6 +33,12 @@ One time step (one array holds the post-collision populations, in one of the two
 
 Without the Galilean correction, fluid plus sphere momentum plus the momentum removed is
 conserved to round-off.
+
+With ``boundary="psm"`` (CPU only) steps 1-2 are the partially saturated method instead
+(:mod:`.psm`): every node holds fluid, the spheres enter the sweep as a solid fraction per node
+and the hydrodynamic force is what the solid collision takes from the fluid; step 5 recomputes
+the solid fractions from the new positions (nothing is refilled or handed over). Fluid plus
+sphere momentum is conserved to round-off there too.
 """
 
 from __future__ import annotations
@@ -51,6 +57,9 @@ DEFAULT_LUB_CUTOFF = 0.5
 """Default gap below which lubrication is added, lattice units (the paper: about half a node)."""
 DEFAULT_EPSILON = 0.01
 """Default roughness cut-off of the lubrication singularity, in units of ``d``."""
+BOUNDARIES = ("bounce_back", "psm")
+"""How the spheres meet the fluid: link bounce-back (:mod:`.coupled_sweep`, the default) or the
+partially saturated method (:mod:`.psm`, CPU only)."""
 
 
 @dataclass(frozen=True)
@@ -291,7 +300,8 @@ class Simulation:
     ``galilean`` 1 or 0 for the Wen et al. force correction; ``fixed`` keeps spheres in place
     (for the drag of a fixed array); ``fluid_force`` a uniform body force density on the fluid
     nodes; ``particle_force`` an external force on every sphere (N, 3) or (3,);
-    ``drift_every`` the number of steps between drift removals (0: never).
+    ``drift_every`` the number of steps between drift removals (0: never); ``boundary`` one of
+    :data:`BOUNDARIES` (``psm``: the partially saturated method, :mod:`.psm`, CPU only).
 
     On ``device="cuda"`` populations, spheres, the owner map and the solid mask stay on the GPU
     and a step makes no copy between host and device (:class:`.particles_cuda.DeviceParticles`);
@@ -333,8 +343,14 @@ class Simulation:
         drift_every: int = 0,
         dtype: str = "float64",
         device: str = "cpu",
+        boundary: str = "bounce_back",
     ) -> None:
         self.shape = tuple(int(s) for s in shape)
+        if boundary not in BOUNDARIES:
+            raise ValueError(f"boundary = {boundary!r} must be one of {list(BOUNDARIES)}")
+        if boundary == "psm" and device != "cpu":
+            raise ValueError(f"boundary = 'psm' runs on the CPU only, not device = {device!r}")
+        self.boundary = boundary
         if len(self.shape) != 3 or min(self.shape) < 3:
             raise ValueError(f"shape = {shape!r} must be three integers >= 3")
         self._dev: Any = None
@@ -370,8 +386,8 @@ class Simulation:
         if n_p > 1:
             contacts.check_no_overlap(self.positions, 2.0 * self.contact_radius, self.box)
         self.owner = np.empty(self.shape, dtype=np.int32)
-        solid_map.mark_owner(self.owner, self.positions, self.radius)
-        self.solid_host = (self.owner >= 0).astype(np.uint8)
+        self._b: np.ndarray | None = None
+        self._map_spheres()
         f0 = np.empty((19, *self.shape), dtype=self.dtype)
         self.f = self.ops.to_device(f0)
         # every slot defined (those of solid nodes that no link writes too), so populations()
@@ -395,7 +411,35 @@ class Simulation:
 
             self._dev = DeviceParticles(self)
 
+    def _map_spheres(self) -> None:
+        """The owner map and solid mask from the positions (bounce-back), or the owner map and
+        the weights of the solid collision (PSM, :mod:`.psm`: every node holds fluid)."""
+        if self.boundary == "psm":
+            from hcsflow.backends.dns import psm
+
+            if self._b is None:
+                self._b = np.zeros(self.shape)
+            psm.solid_fraction(self.positions, self.radius,
+                               lattice.tau_from_viscosity(self.nu), self._b, self.owner)
+            self.solid_host = np.zeros(self.shape, dtype=np.uint8)
+            return
+        solid_map.mark_owner(self.owner, self.positions, self.radius)
+        self.solid_host = (self.owner >= 0).astype(np.uint8)
+
     # --- state ----------------------------------------------------------------------------
+    @property
+    def fluid_volume(self) -> float:
+        """Volume of fluid in node volumes: the fluid nodes (bounce-back), or ``sum (1 - B)``
+        (PSM, where a body force acts on that share of each node)."""
+        if self._b is not None:
+            return float(self._b.size - self._b.sum())
+        return float(np.count_nonzero(self.solid_host == 0))
+
+    @property
+    def fluid_nodes(self) -> int:
+        """Nodes that hold fluid: the fluid nodes (bounce-back), every node (PSM)."""
+        return int(np.count_nonzero(self.solid_host == 0))
+
     @property
     def n_particles(self) -> int:
         return self._n_p
@@ -480,7 +524,18 @@ class Simulation:
             if n_p and not self.fixed:
                 self._dev.move(self)
             return
-        if n_p:
+        if n_p and self._b is not None:
+            from hcsflow.backends.dns import psm
+
+            if self._sums is None:
+                from hcsflow.backends.dns.coupled_sweep import sphere_sums
+
+                self._sums = sphere_sums(n_p, self.radius)
+            self.hydro_force, self.hydro_torque = psm.psm_stream_collide(
+                self.f, self.lam_e, self.lam_o, self.pushed, self._b, self.owner,
+                self.positions, self.velocities, self.omegas, self.radius, self._sums,
+                self.fluid_force)
+        elif n_p:
             if self._sums is None:
                 from hcsflow.backends.dns.coupled_sweep import sphere_sums
 
@@ -506,6 +561,9 @@ class Simulation:
         self.n_collisions += contacts.advance_collisions(
             self.positions, self.velocities, 1.0, 2.0 * self.contact_radius, self.restitution,
             self.box)
+        if self._b is not None:  # PSM: the weights follow the spheres, nothing to refill
+            self._map_spheres()
+            return
         uncovered, covered = solid_map.update_owner(
             self.owner, self.solid_host, self.positions, self.radius)
         ops.update_solid(self.solid, uncovered, covered)
@@ -554,13 +612,16 @@ class Simulation:
         self.drift_log = [(int(s), float(p), float(g)) for s, p, g in
                           np.asarray(state.get("drift_log", np.zeros((0, 3)))).reshape(-1, 3)]
         owner = state.get("owner")
-        if owner is not None and np.shape(owner) == self.shape:
-            owner = np.array(owner, dtype=np.int32)
+        if self.boundary == "psm":  # a function of the positions alone
+            self._map_spheres()
         else:
-            owner = np.empty(self.shape, dtype=np.int32)
-            solid_map.mark_owner(owner, self.positions, self.radius)
-        self.owner = owner
-        self.solid_host = (owner >= 0).astype(np.uint8)
+            if owner is not None and np.shape(owner) == self.shape:
+                owner = np.array(owner, dtype=np.int32)
+            else:
+                owner = np.empty(self.shape, dtype=np.int32)
+                solid_map.mark_owner(owner, self.positions, self.radius)
+            self.owner = owner
+            self.solid_host = (owner >= 0).astype(np.uint8)
         # canonical on disk; the run goes on from the pushed layout (a permutation: bit for bit)
         self.f = self.ops.to_device(layout.from_canonical(f))
         self.pushed = True

@@ -71,7 +71,7 @@ def zick_homsy_k(phi: float) -> float:
 def fixed_sphere_drag(
     n: int, radius: float, nu: float, magic: float, dtype: str, device: str,
     tol: float, max_steps: int, u_target: float = 1e-4,
-    offset: tuple[float, float, float] = (0.25, 0.25, 0.25),
+    offset: tuple[float, float, float] = (0.25, 0.25, 0.25), boundary: str = "bounce_back",
 ) -> dict[str, Any]:
     """Steady drag on a fixed sphere at the centre of an ``n^3`` periodic cell.
 
@@ -84,12 +84,13 @@ def fixed_sphere_drag(
     n_fluid_guess = n**3 * (1.0 - c_nominal)
     g = 6.0 * math.pi * nu * radius * u_target * k_guess / n_fluid_guess
     centre = 0.5 * (n - 1) + np.asarray(offset, dtype=np.float64).reshape(1, 3)
-    return fixed_array_drag(centre, n, radius, g, nu, magic, dtype, device, tol, max_steps)
+    return fixed_array_drag(centre, n, radius, g, nu, magic, dtype, device, tol, max_steps,
+                            boundary=boundary)
 
 
 def fixed_array_drag(
     centres: np.ndarray, n: int, radius: float, g: float, nu: float, magic: float,
-    dtype: str, device: str, tol: float, max_steps: int,
+    dtype: str, device: str, tol: float, max_steps: int, boundary: str = "bounce_back",
 ) -> dict[str, Any]:
     """Steady drag on spheres fixed at ``centres`` (lattice units, shape ``(N, 3)``) in an
     ``n^3`` periodic cell, the fluid nodes driven by the body force density ``g`` along x.
@@ -97,13 +98,16 @@ def fixed_array_drag(
     Returns the total force on the fluid ``g n^3`` (the drag on all spheres, mean pressure
     gradient included: see :mod:`.validate`), the momentum-exchange force summed over the
     spheres, and the superficial velocity ``U = (1/n^3) sum_fluid rho u / rho_mean``.
+    ``boundary`` as :class:`.solver.Simulation`'s; with ``psm`` the fluid is the share
+    ``sum (1 - B)`` of the nodes on which the body force acts, and every node holds fluid.
     """
     sim = Simulation((n, n, n), np.asarray(centres, dtype=np.float64),
                      np.zeros((len(centres), 3)), radius=radius, nu=nu, magic=magic,
-                     fixed=True, fluid_force=(g, 0.0, 0.0), dtype=dtype, device=device)
+                     fixed=True, fluid_force=(g, 0.0, 0.0), dtype=dtype, device=device,
+                     boundary=boundary)
     # starts from rest: the mean flow relaxes as exp(-t/tau_D), tau_D = U/g (a few hundred
     # steps); a start at the expected mean velocity excites a slowly decaying mode instead.
-    n_fluid = int(np.count_nonzero(sim.solid_host == 0))
+    n_fluid = sim.fluid_volume
     chunk = max(20, int(0.05 * n * n / nu))
     prev = None
     t0 = time.perf_counter()
@@ -125,12 +129,13 @@ def fixed_array_drag(
         prev = force
     mass_b, j_b = sim.fluid_totals()
     mass, j = 0.5 * (mass_a + mass_b), 0.5 * (j_a + j_b)
-    rho_mean = mass / n_fluid
+    rho_mean = mass / sim.fluid_nodes
     superficial = (j[0] - 0.5 * g * n_fluid) / (rho_mean * n**3)
     return {
         "n": n, "force": g * n**3, "force_me": force, "force_balance": g * n_fluid,
         "superficial_velocity": superficial,
         "mu": rho_mean * nu, "steps": sim.step_count, "converged": converged,
-        "n_solid_nodes": n**3 - n_fluid, "body_force": g, "seconds": time.perf_counter() - t0,
+        "n_solid_nodes": n**3 - n_fluid, "boundary": boundary, "body_force": g,
+        "seconds": time.perf_counter() - t0,
         "reynolds": superficial * 2.0 * radius / nu,
     }

@@ -114,9 +114,12 @@ def _check_lattice(nu: float, magic: float) -> None:
 def drag_validation(
     phi: float, resolution: int = 10, *, nu: float = 1.0 / 6.0,
     magic: float = lattice.DEFAULT_MAGIC, dtype: str = "float64", device: str = "cpu",
-    tol: float = 1e-5, max_steps: int = 40000,
+    tol: float = 1e-5, max_steps: int = 40000, boundary: str = "bounce_back",
 ) -> dict[str, Any]:
     """``K`` of an SC array near solids fraction ``phi`` against Zick & Homsy (see module doc).
+
+    ``boundary``: ``bounce_back`` (the hydrodynamic radius calibrated as above) or ``psm``
+    (:mod:`.psm`; ``a_h`` is the input radius ``d/2``, no calibration).
 
     The cell side is ``L = round(resolution (pi/(6 phi))^(1/3))`` nodes; the realised
     ``phi_h`` (from the calibrated ``a_h``) is what ``K`` is compared at.
@@ -126,13 +129,18 @@ def drag_validation(
     _check_resolution(resolution)
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
-    cal = calibrate_radius(resolution, nu, magic, dtype, device, tol, max_steps)
-    a_h = cal["a_h"]
+    if boundary == "psm":
+        cal = None
+        a_h = 0.5 * resolution
+    else:
+        cal = calibrate_radius(resolution, nu, magic, dtype, device, tol, max_steps)
+        a_h = cal["a_h"]
     n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
     if n <= resolution + 1:
         raise ValueError(f"phi = {phi!r} gives a cell of {n} nodes, too small for resolution "
                          f"{resolution}")
-    run = fixed_sphere_drag(n, 0.5 * resolution, nu, magic, dtype, device, tol, max_steps)
+    run = fixed_sphere_drag(n, 0.5 * resolution, nu, magic, dtype, device, tol, max_steps,
+                            boundary=boundary)
     phi_h = 4.0 * math.pi * a_h**3 / (3.0 * n**3)
     k = run["force"] / (6.0 * math.pi * run["mu"] * a_h * run["superficial_velocity"])
     k_zh = zick_homsy_k(phi_h)
@@ -158,11 +166,13 @@ def drag_validation(
         "mach": run["superficial_velocity"] * math.sqrt(3.0),
         "force_balance_rel": run["force_me"] / run["force_balance"] - 1.0,
         "steps": run["steps"],
-        "converged": bool(run["converged"] and cal["run"]["converged"]),
-        "calibration": {"box_nodes": cal["n"], "steps": cal["run"]["steps"],
-                        "K_input_radius": cal["run"]["force"] / (
-                            6.0 * math.pi * cal["run"]["mu"] * 0.5 * resolution
-                            * cal["run"]["superficial_velocity"])},
+        "converged": bool(run["converged"] and (cal is None or cal["run"]["converged"])),
+        "calibration": None if cal is None else {
+            "box_nodes": cal["n"], "steps": cal["run"]["steps"],
+            "K_input_radius": cal["run"]["force"] / (
+                6.0 * math.pi * cal["run"]["mu"] * 0.5 * resolution
+                * cal["run"]["superficial_velocity"])},
+        "boundary": boundary,
         "dtype": dtype,
         "device": device,
         "seconds": time.perf_counter() - t0,
@@ -171,6 +181,7 @@ def drag_validation(
 
 def momentum_check(
     n_steps: int = 200, *, galilean: bool = False, dtype: str = "float64", device: str = "cpu",
+    boundary: str = "bounce_back",
 ) -> dict[str, Any]:
     """Fluid plus sphere momentum before and after ``n_steps`` with moving, colliding spheres.
 
@@ -184,14 +195,16 @@ def momentum_check(
     mass = 10.0 * 4.0 / 3.0 * math.pi * 27.0
     sim = Simulation((16, 18, 20), positions, velocities, radius=3.0, nu=0.05, mass=mass,
                      inertia=0.4 * mass * 9.0, restitution=0.8, lub_cutoff=0.5,
-                     lub_epsilon=0.05, galilean=galilean, dtype=dtype, device=device)
+                     lub_epsilon=0.05, galilean=galilean, dtype=dtype, device=device,
+                     boundary=boundary)
     p0 = sim.total_momentum()
     sim.run(n_steps)
     p1 = sim.total_momentum()
     return {"check": "dns-momentum", "p_initial": p0.tolist(), "p_final": p1.tolist(),
             "abs_error": float(np.abs(p1 - p0).max()),
             "scale": float(mass * np.abs(velocities).sum()), "collisions": sim.n_collisions,
-            "galilean_correction": galilean, "dtype": dtype, "device": device}
+            "galilean_correction": galilean, "dtype": dtype, "device": device,
+            "boundary": boundary}
 
 
 def settling_validation(
