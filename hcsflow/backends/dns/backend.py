@@ -72,6 +72,9 @@ class DnsBackend:
                       output_interval=settings.output_interval,
                       lub_cutoff=settings.lub_cutoff, epsilon=settings.epsilon)
             run_radii(settings.resolution, settings.radius_calibration)
+            if settings.boundary == "psm" and settings.device != "cpu":
+                raise ValueError(f"dns.boundary = 'psm' runs on the CPU only, not dns.device = "
+                                 f"{settings.device!r}")
         except ValueError as err:
             raise ConfigError(f"DNS at box_length = {case.box_length:g}: {err}") from None
 
@@ -121,7 +124,8 @@ class DnsBackend:
             output_interval=settings.output_interval, lub_cutoff=settings.lub_cutoff,
             epsilon=settings.epsilon, galilean=settings.galilean_correction,
             drift_interval=settings.drift_interval,
-            radius_calibration=settings.radius_calibration, checkpoint=ckpt,
+            radius_calibration=settings.radius_calibration, boundary=settings.boundary,
+            checkpoint=ckpt,
             checkpoint_every=60.0 * settings.checkpoint_minutes,
             final_state=final_state_path(out),
         )

@@ -85,6 +85,7 @@ def run_hcs(
     galilean: bool = True,
     drift_interval: float = 1.0,
     radius_calibration: str = "hydrodynamic",
+    boundary: str = "bounce_back",
     checkpoint: str | os.PathLike[str] | None = None,
     checkpoint_every: float = 600.0,
     log: Callable[[str], None] | None = None,
@@ -98,7 +99,9 @@ def run_hcs(
     is rounded to a whole number of steps. ``radius_calibration`` (``hydrodynamic`` or
     ``input``, :func:`.radius.run_radii`) picks the input radius of the solid map: the one whose
     hydrodynamic radius is ``d/2``, or ``d/2`` itself; spheres collide at distance ``d`` either
-    way. ``final_state``: write the last particle state there
+    way. ``boundary``: ``bounce_back`` or ``psm`` (:class:`.solver.Simulation`; with ``psm``
+    the input radius is ``d/2``, the radius calibration being bounce-back's).
+    ``final_state``: write the last particle state there
     (:mod:`hcsflow.snapshot`). ValueError names a bad argument.
     """
     say = log or (lambda line: print(line, flush=True))
@@ -117,7 +120,11 @@ def run_hcs(
     from hcsflow.backends.dns.radius import run_radii
     from hcsflow.initial import load_state
 
-    radii = run_radii(units.resolution, radius_calibration)
+    if boundary == "psm":  # the calibration table is bounce-back's: d/2, not calibrated
+        radii = {"input_radius": 0.5, "hydrodynamic_radius": math.nan, "contact_radius": 0.5,
+                 "radius_calibration": "input", "radius_calibration_source": "none (psm)"}
+    else:
+        radii = run_radii(units.resolution, radius_calibration)
     positions, velocities, source = load_state(phi, box_length, seed, replicate, initial)
     u0 = units.velocity_scale
     d = units.resolution
@@ -131,7 +138,7 @@ def run_hcs(
         "drift_interval": float(drift_interval),
         "radius_calibration": radii["radius_calibration"],
         "input_radius": radii["input_radius"],
-        "hydrodynamic_radius": radii["hydrodynamic_radius"],
+        "hydrodynamic_radius": radii["hydrodynamic_radius"], "boundary": boundary,
         "dtype": dtype, "device": device, "initial_state": source,
         "n_particles": int(positions.shape[0]),
     }
@@ -141,7 +148,7 @@ def run_hcs(
         contact_radius=radii["contact_radius"] * d, nu=units.nu,
         magic=magic, mass=units.mass, inertia=units.inertia, restitution=restitution,
         lub_cutoff=units.lub_cutoff, lub_epsilon=units.epsilon * d, galilean=galilean,
-        drift_every=drift_every, dtype=dtype, device=device,
+        drift_every=drift_every, dtype=dtype, device=device, boundary=boundary,
     )
     t0_lattice = u0 * u0
     e_particles0 = 0.5 * units.mass * float((sim.velocities**2).sum())

@@ -89,17 +89,21 @@ def test_cli_run_and_bench(tmp_path, python, repo):
     assert record["ratio"] == record["coupled_mlups"] / record["fluid_mlups"] > 0
 
 
-def test_short_hcs_follows_hcst():
+@pytest.mark.parametrize("boundary", ["bounce_back", "psm"])
+def test_short_hcs_follows_hcst(boundary):
     """In the default suite: the DNS cooling against the HCSt closed form (Haff's collisional
     cooling with a2 and the Wylie, Koch & Ladd thermal drag, a theory the DNS does not use):
     phi 0.2, e 0.9, Re_T0 5, L* 6 (83 spheres, 8 nodes per d) to t* 5, replicates 0 and 1 of
-    seed 11. Measured: the replicates within -4.3% and +5.3% of it, their mean within 2.4%
-    (T falls to 0.35 by t* 5); tolerance 7% on the mean."""
+    seed 11. Measured with bounce-back: the replicates within -4.3% and +5.3% of it, their mean
+    within 2.4% (T falls to 0.35 by t* 5); with the partially saturated method (2026-12-25):
+    -2.8% and +8.4%, the mean within 4.0%; tolerance 7% on the mean."""
     from hcsflow.backends.dns.hcs import run_hcs
     from hcsflow.kinetic import hcst
 
     runs = [run_hcs(phi=0.2, restitution=0.9, re_t0=5.0, box_length=6.0, t_end=5.0, seed=11,
-                    replicate=k, resolution=8, log=lambda line: None) for k in range(2)]
+                    replicate=k, resolution=8, log=lambda line: None, boundary=boundary)
+            for k in range(2)]
+    assert runs[0].attrs["boundary"] == boundary
     t = runs[0]["t_star"].values
     mean = np.mean([ds["T_ratio"].values for ds in runs], axis=0)
     reference = hcst.temperature_ratio(t, 0.2, 0.9, 5.0, 1000.0)
