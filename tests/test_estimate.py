@@ -100,6 +100,29 @@ def test_cpu_dns_estimate_follows_the_measured_coupled_steps(box_length, n_spher
     assert seconds_per_step <= per_step * (1 + 0.1) and per_step <= seconds_per_step * (1 + rel)
 
 
+@pytest.mark.parametrize("box_length, n_spheres, measured", [(8, 293, (0.0110, 0.0154)),
+                                                             (12, 990, (0.0369, 0.0398))])
+def test_psm_dns_estimate_follows_the_measured_steps(box_length, n_spheres, measured):
+    # BENCHMARKS.md, the partially saturated method against bounce-back (`hcsflow bench
+    # dns-coupled --phi 0.3 --resolution 10 --boundary psm`, float64, two threads, 2026-12-25):
+    # 11.0-15.4 ms per step at L* 8, 36.9-39.8 ms at L* 12; the estimate not below the fastest
+    # by more than 10% and within 1.5 times the slowest (it is bounce-back's, halved).
+    from hcsflow.backends.dns.backend import _START_SECONDS, BACKEND
+    from hcsflow.backends.dns.settings import DNSSettings
+    from hcsflow.case import RunCase
+    from hcsflow.placement import n_particles
+
+    case = RunCase(phi=0.3, restitution=0.9, re_t0=5.0, box_length=box_length, t_end=1.0)
+    assert n_particles(0.3, box_length) == n_spheres
+    per_step = {}
+    for boundary in ("bounce_back", "psm"):
+        settings = DNSSettings(resolution=10, device="cpu", boundary=boundary)
+        steps = case.t_end * settings.resolution / settings.velocity_scale
+        per_step[boundary] = (BACKEND.estimate(case, settings).seconds - _START_SECONDS) / steps
+    assert measured[0] <= per_step["psm"] * 1.1 and per_step["psm"] <= measured[1] * 1.5
+    assert per_step["psm"] < per_step["bounce_back"]
+
+
 def _benchmark(path, seconds: float, cpu: float) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("s\th:m:s\tmax_rss\tcpu_time\n"

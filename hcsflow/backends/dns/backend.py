@@ -35,6 +35,11 @@ _NODE_UPDATES_PER_S = {"cpu": 7.5e7, "cuda": 2e8}
 #: ``(resolution / 8)^2``.
 _SECONDS_PER_SPHERE = 5.2e-5
 
+#: A step with the partially saturated method (``dns.boundary: psm``) against a bounce-back
+#: step of the same case: 0.44-0.49 measured at phi 0.3, L* 8 and 12, 10 nodes per d, one and
+#: two threads (`hcsflow bench dns-coupled --boundary`, BENCHMARKS.md, 2026-12-25).
+_PSM_STEP_FACTOR = 0.5
+
 _START_SECONDS = 3.0
 
 
@@ -91,13 +96,17 @@ class DnsBackend:
         per_step = nodes / rate
         if settings.device == "cpu":
             per_step += _SECONDS_PER_SPHERE * n * (settings.resolution / 8.0) ** 2
+        if settings.boundary == "psm":
+            per_step *= _PSM_STEP_FACTOR
         return Estimate(
             seconds=_START_SECONDS + steps * per_step,
             mem_mb=int(300 + nodes * 19 * 8 * 2.5 / 1e6), threads=threads,
             gpus=1 if settings.device == "cuda" else 0,
             disk_mb=(outputs * 2e3 + n * 100) / 1e6 + 0.1, work_mb=nodes * 19 * 8 * 1.2 / 1e6,
             note=f"{nodes:.3g} nodes and {n} spheres x {steps:.3g} steps at "
-                 f"{per_step:.3g} s per step ({rate:.2g} fluid node updates/s), "
+                 f"{per_step:.3g} s per step ({rate:.2g} fluid node updates/s"
+                 + (f", x {_PSM_STEP_FACTOR:g} for psm" if settings.boundary == "psm" else "")
+                 + "), "
                  f"+ {_START_SECONDS:g} s")
 
     def add_run_options(self, parser: argparse.ArgumentParser) -> tuple[str, ...]:
