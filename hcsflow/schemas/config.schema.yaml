@@ -361,9 +361,9 @@ properties:
           How the spheres meet the fluid. bounce_back: link bounce-back on the solid map (the
           checks of docs/dns.md). psm: the partially saturated method (Noble and Torczynski
           1998, solid fraction per node, CPU only; about half the cost of a step; the input
-          radius is d/2 and radius_calibration does not apply; its drag, momentum and HCS
-          checks are in docs/dns.md, its settling check is not done yet). Recorded in the run
-          file.
+          radius is d/2 and radius_calibration does not apply; its drag, settling, momentum and
+          short HCS checks are in docs/dns.md, the paper-scale HCS check is not done yet).
+          Recorded in the run file.
         type: string
         enum: [bounce_back, psm]
         default: bounce_back

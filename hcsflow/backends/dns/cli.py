@@ -56,7 +56,7 @@ def _cmd_settling(args: argparse.Namespace) -> int:
         out = settling_validation(args.phi, args.resolution, nu=args.nu, magic=args.magic,
                                   density_ratio=args.density_ratio, slip=args.slip,
                                   galilean=not args.no_galilean_correction, dtype=args.dtype,
-                                  device=args.device)
+                                  device=args.device, boundary=args.boundary)
     _print(out, args.json)
     return 0
 
@@ -155,6 +155,7 @@ def register_cli(validate: Any, bench: Any) -> None:
     v.add_argument("--no-galilean-correction", action="store_true",
                    help="Ladd's momentum exchange without the Wen et al. correction")
     _lattice_args(v)
+    _boundary_arg(v)
     v.set_defaults(func=_cmd_settling)
 
     v = validate.add_parser("dns-momentum", help="fluid plus particle momentum conservation")

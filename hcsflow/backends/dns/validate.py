@@ -211,9 +211,15 @@ def settling_validation(
     phi: float, resolution: int = 10, *, nu: float = 1.0 / 6.0,
     magic: float = lattice.DEFAULT_MAGIC, density_ratio: float = 4.0, slip: float = 1e-3,
     galilean: bool = True, dtype: str = "float64", device: str = "cpu",
-    relax_nodes: float = 3.0, window_nodes: float = 6.0,
+    relax_nodes: float = 3.0, window_nodes: float = 6.0, boundary: str = "bounce_back",
 ) -> dict[str, Any]:
     """``K`` of a settling simple cubic array near ``phi`` (see the module doc).
+
+    ``boundary``: as :func:`drag_validation`'s. With ``psm`` the fluid is the share
+    ``V_f = sum (1 - B)`` of the nodes (the body force acts on it), every node holds fluid, and
+    the fluid's mean velocity is that of the momentum outside the sphere,
+    ``(J - rho_mean V_s V)/(rho_mean V_f)``, ``V_s = n^3 - V_f`` (the fluid inside moves with the
+    sphere).
 
     ``density_ratio`` is ``rho_s/rho_f`` of the sphere; ``slip`` the aimed-at slip velocity
     (lattice units; ``Re = slip d/nu``, 0.06 by default). The sphere first travels
@@ -229,8 +235,8 @@ def settling_validation(
         raise ValueError(f"slip = {slip!r} must be in (0, 0.01] (lattice units)")
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
-    cal = calibrate_radius(resolution, nu, magic, dtype, device)
-    a_h = cal["a_h"]
+    a_h = (0.5 * resolution if boundary == "psm"
+           else calibrate_radius(resolution, nu, magic, dtype, device)["a_h"])
     n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
     if n <= resolution + 1:
         raise ValueError(f"phi = {phi!r} gives a cell of {n} nodes, too small for resolution "
@@ -245,8 +251,8 @@ def settling_validation(
     centre = np.full((1, 3), 0.5 * (n - 1) + 0.25)
     sim = Simulation((n, n, n), centre, np.zeros((1, 3)), radius=radius, nu=nu, magic=magic,
                      mass=mass, inertia=0.4 * mass * radius**2, galilean=galilean,
-                     dtype=dtype, device=device)
-    n_fluid0 = int(np.count_nonzero(sim.solid_host == 0))
+                     dtype=dtype, device=device, boundary=boundary)
+    n_fluid0 = sim.fluid_volume
     f_ext = 6.0 * math.pi * mu * a_h * slip * k_guess * n_fluid0 / n**3
     sim.particle_force = (f_ext * direction).reshape(1, 3)
     relax_steps = int(math.ceil(relax_nodes / slip))
@@ -261,10 +267,16 @@ def settling_validation(
         sim.fluid_force = tuple(float(c) for c in -g * direction)
         sim.step()
         travelled += sim.velocities[0]
-        n_fluid = int(np.count_nonzero(sim.solid_host == 0))  # after the sphere has moved
+        n_fluid = sim.fluid_volume  # after the sphere has moved
         if step >= relax_steps and (step - relax_steps) % sample_every == 0:
             mass_f, j = sim.fluid_totals()
-            u_fluid = (j + 0.5 * g * direction * n_fluid) / mass_f
+            j = j + 0.5 * g * direction * n_fluid
+            if boundary == "psm":
+                rho_mean = mass_f / n**3
+                u_fluid = ((j - rho_mean * (n**3 - n_fluid) * sim.velocities[0])
+                           / (rho_mean * n_fluid))
+            else:
+                u_fluid = j / mass_f
             w_series.append(float((sim.velocities[0] - u_fluid) @ direction) * n_fluid / n**3)
             g_series.append(g)
     g_arr = np.asarray(g_series)
@@ -276,7 +288,8 @@ def settling_validation(
 
     half = len(w_arr) // 2
     k = k_of(slice(None))
-    fixed = fixed_sphere_drag(n, radius, nu, magic, dtype, device, 1e-5, 40000)
+    fixed = fixed_sphere_drag(n, radius, nu, magic, dtype, device, 1e-5, 40000,
+                              boundary=boundary)
     k_fixed = fixed["force"] / (6.0 * math.pi * fixed["mu"] * a_h
                                 * fixed["superficial_velocity"])
     k_zh = zick_homsy_k(phi_h)
@@ -304,6 +317,7 @@ def settling_validation(
         "steps": sim.step_count,
         "dtype": dtype,
         "device": device,
+        "boundary": boundary,
         "seconds": time.perf_counter() - t0,
     }
 

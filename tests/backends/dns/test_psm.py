@@ -1,7 +1,8 @@
 """The partially saturated method (:mod:`hcsflow.backends.dns.psm`): the sweep where no sphere
 reaches equals the fluid kernel bit for bit, the solid fraction holds a sphere's volume, plane
-Poiseuille flow between PSM walls and the drag of a simple cubic array against closed forms and
-Zick & Homsy (1982), momentum conserved, checkpoints resumed bit for bit."""
+Poiseuille flow between PSM walls and the drag of a simple cubic array, fixed and settling,
+against closed forms and Zick & Homsy (1982), momentum conserved, checkpoints resumed bit for
+bit."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import pytest
 from hcsflow.backends.dns import kernels_cpu, lattice, layout, psm
 from hcsflow.backends.dns.coupled_sweep import sphere_sums
 from hcsflow.backends.dns.solver import Simulation
-from hcsflow.backends.dns.validate import drag_validation, momentum_check
+from hcsflow.backends.dns.validate import drag_validation, momentum_check, settling_validation
 
 
 def _random_populations(shape, dtype, seed=3):
@@ -119,6 +120,18 @@ def test_psm_drag_sc_array_zick_homsy(phi):
     assert abs(out["force_balance_rel"]) < 1e-4
     assert out["converged"]
     assert abs(out["rel_error"]) < 0.05, out
+
+
+def test_psm_settling_sphere_matches_fixed_array_and_zick_homsy():
+    # A free sphere settling through the SC cell (density ratio 4, Re 0.06, 6 nodes travelled),
+    # the body force on the fluid share sum(1 - B): measured K 4.416, +1.1% from Zick & Homsy
+    # and -0.07% from the fixed sphere in the same cell, the halves of the window 0.2% apart
+    # (bounce-back: -1.5% and -1.3%). Tolerances those of the bounce-back check: 5% and 3%.
+    out = settling_validation(0.125, 10, boundary="psm")
+    assert out["boundary"] == "psm"
+    assert abs(out["rel_error"]) < 0.05, out
+    assert abs(out["rel_to_fixed"]) < 0.03, out
+    assert out["nodes_travelled"] > 5.0
 
 
 def test_psm_momentum_is_conserved():
