@@ -362,7 +362,7 @@ properties:
           checks of docs/dns.md). psm: the partially saturated method (Noble and Torczynski
           1998, solid fraction per node, CPU only; about half the cost of a step; the input
           radius is d/2 and radius_calibration does not apply; its drag, settling, momentum and
-          short HCS checks are in docs/dns.md, the paper-scale HCS check is not done yet).
+          HCS checks are in docs/dns.md).
           Recorded in the run file.
         type: string
         enum: [bounce_back, psm]

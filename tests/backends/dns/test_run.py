@@ -112,18 +112,21 @@ def test_short_hcs_follows_hcst(boundary):
 
 
 @pytest.mark.slow
-def test_hcs_follows_hcst(tmp_path):
+@pytest.mark.parametrize("boundary", ["bounce_back", "psm"])
+def test_hcs_follows_hcst(tmp_path, boundary):
     """The paper's gas-solid HCS case: replicate-mean T(t) within 15% of the HCSt closed form.
 
     196 spheres scatter by +-5% per replicate (replicates 0, 1, 2 of seed 11, drift removed
     every t*, peaked at +14.4%, +15.8%, +6.5% at 9f67e00; the mean at +10.5%), so the target
-    is applied to the mean of three, as for CFD-DEM. About 5 minutes on 2 cores.
+    is applied to the mean of three, as for CFD-DEM. About 5 minutes on 2 cores. With the
+    partially saturated method (2026-12-25): -10.4%, -8.3%, -7.5%, the mean within 8.6%, in
+    2.5 minutes.
     """
     from hcsflow.backends.dns.hcs import run_hcs
     from hcsflow.kinetic import hcst
 
     runs = [run_hcs(phi=0.2, restitution=0.9, re_t0=5.0, box_length=8.0, t_end=20.0, seed=11,
-                    replicate=k, resolution=8) for k in range(3)]
+                    replicate=k, resolution=8, boundary=boundary) for k in range(3)]
     t = runs[0]["t_star"].values
     for ds in runs:
         np.testing.assert_array_equal(ds["t_star"].values, t)
