@@ -360,8 +360,9 @@ properties:
         description: >
           How the spheres meet the fluid. bounce_back: link bounce-back on the solid map (the
           checks of docs/dns.md). psm: the partially saturated method (Noble and Torczynski
-          1998, solid fraction per node, CPU only; about half the cost of a step; the input
-          radius is d/2 and radius_calibration does not apply; its drag, settling, momentum and
+          1998, solid fraction per node, CPU only; about half the cost of a step; with
+          radius_calibration hydrodynamic its input radius is calibrated at the start of each
+          run at the run's tau, as its surface moves with tau; its drag, settling, momentum and
           HCS checks are in docs/dns.md).
           Recorded in the run file.
         type: string

@@ -100,7 +100,7 @@ def run_hcs(
     ``input``, :func:`.radius.run_radii`) picks the input radius of the solid map: the one whose
     hydrodynamic radius is ``d/2``, or ``d/2`` itself; spheres collide at distance ``d`` either
     way. ``boundary``: ``bounce_back`` or ``psm`` (:class:`.solver.Simulation`; with ``psm``
-    the input radius is ``d/2``, the radius calibration being bounce-back's).
+    the calibration is computed at the run's ``tau_+``, :func:`.radius.psm_input_radius`).
     ``final_state``: write the last particle state there
     (:mod:`hcsflow.snapshot`). ValueError names a bad argument.
     """
@@ -120,9 +120,18 @@ def run_hcs(
     from hcsflow.backends.dns.radius import run_radii
     from hcsflow.initial import load_state
 
-    if boundary == "psm":  # the calibration table is bounce-back's: d/2, not calibrated
-        radii = {"input_radius": 0.5, "hydrodynamic_radius": math.nan, "contact_radius": 0.5,
-                 "radius_calibration": "input", "radius_calibration_source": "none (psm)"}
+    if boundary == "psm":  # calibrated at this run's tau (the table is bounce-back's)
+        from hcsflow.backends.dns.radius import psm_input_radius
+
+        if radius_calibration == "hydrodynamic":
+            cal = psm_input_radius(units.resolution, units.nu, magic)
+            a_in, a_h = cal["input_radius"], cal["hydrodynamic_radius"]
+        else:
+            cal = psm_input_radius(units.resolution, units.nu, magic, max_iter=1)
+            a_in, a_h = 0.5, cal["hydrodynamic_radius_at_half_d"]
+        radii = {"input_radius": a_in, "hydrodynamic_radius": a_h, "contact_radius": 0.5,
+                 "radius_calibration": radius_calibration,
+                 "radius_calibration_source": f"psm, computed at tau_+ {cal['tau_plus']:.4g}"}
     else:
         radii = run_radii(units.resolution, radius_calibration)
     positions, velocities, source = load_state(phi, box_length, seed, replicate, initial)

@@ -79,13 +79,14 @@ def hydrodynamic_radius(resolution: int, input_radius: float,
                         offset: tuple[float, float, float] = (0.25, 0.25, 0.25), *,
                         nu: float = CALIBRATION_NU, magic: float = lattice.DEFAULT_MAGIC,
                         dtype: str = "float64", device: str = "cpu", tol: float = 1e-5,
-                        max_steps: int = 40000) -> dict[str, Any]:
+                        max_steps: int = 40000, boundary: str = "bounce_back") -> dict[str, Any]:
     """Hydrodynamic radius ``a_h`` (lattice units) of a sphere of ``input_radius`` (lattice
     units) centred at ``offset`` from the cell centre.
 
     Solves ``F/(6 pi mu a_h U) = K_Hasimoto(4 pi a_h^3/(3 L^3))`` for ``a_h`` in the cell of
     ``L = round(3 resolution)`` nodes. Returns ``{"a_h", "a_input", "n", "run"}`` (``run`` the
-    raw drag run of :func:`.stokes.fixed_sphere_drag`). Memoised: do not change the result.
+    raw drag run of :func:`.stokes.fixed_sphere_drag`; ``boundary`` as there). Memoised: do
+    not change the result.
     """
     radius = float(input_radius)
     n = int(round(CALIBRATION_BOX * int(resolution)))
@@ -93,7 +94,7 @@ def hydrodynamic_radius(resolution: int, input_radius: float,
         raise ValueError(f"input_radius = {input_radius!r} must be within [d/4, 3d/4] of "
                          f"resolution d = {resolution}")
     run = fixed_sphere_drag(n, radius, nu, magic, dtype, device, tol, max_steps,
-                             offset=tuple(offset))
+                             offset=tuple(offset), boundary=boundary)
     ratio = run["force"] / (6.0 * math.pi * run["mu"] * run["superficial_velocity"])
 
     def mismatch(a_h: float) -> float:
@@ -150,6 +151,40 @@ def calibrate_input_radius(resolution: int, *, rel_tol: float = CALIBRATION_TOL,
             "iterations": [[a_ / d, h / d] for a_, h in history],
             "positions": N_POSITIONS, "nu": CALIBRATION_NU, "magic": lattice.DEFAULT_MAGIC,
             "rel_tol": rel_tol}
+
+
+@lru_cache(maxsize=64)
+def psm_input_radius(resolution: int, nu: float, magic: float = lattice.DEFAULT_MAGIC, *,
+                     rel_tol: float = CALIBRATION_TOL, max_iter: int = 5) -> dict[str, Any]:
+    """The input radius whose hydrodynamic radius is ``d/2`` with the partially saturated
+    method (:mod:`.psm`) at the lattice viscosity ``nu`` of a run.
+
+    The PSM's no-slip surface moves with ``tau_+`` (measured at 10 nodes per d: the drag of an
+    input radius ``d/2`` 1-2% from Zick & Homsy at ``tau_+ = 1``, 14-18% above at 0.68), so the
+    calibration is made at the run's own ``nu``: :func:`hydrodynamic_radius` of the PSM sphere
+    in the dilute cell at one sub-grid position (the solid fraction is a smooth function of the
+    position, unlike the staircase of bounce-back), iterated ``a <- a + (d/2 - a_h(a))`` to
+    ``|a_h/(d/2) - 1| <= rel_tol``. Returns, in ``d``: ``input_radius``,
+    ``hydrodynamic_radius``, ``hydrodynamic_radius_at_half_d`` and ``iterations``, with ``nu``
+    and ``tau_plus``. Memoised per process (a calibration is a few dilute-cell drag runs: about
+    a minute at 8 nodes per d on two cores).
+    """
+    d = _resolution(resolution)
+    target = 0.5 * d
+    a = target
+    history: list[tuple[float, float]] = []
+    for _ in range(int(max_iter)):
+        a_h = hydrodynamic_radius(d, a, nu=float(nu), magic=float(magic),
+                                  boundary="psm")["a_h"]
+        history.append((a, a_h))
+        if abs(a_h / target - 1.0) <= rel_tol:
+            break
+        a = a + (target - a_h)
+    best = min(history, key=lambda pair: abs(pair[1] - target))
+    return {"resolution": d, "input_radius": best[0] / d, "hydrodynamic_radius": best[1] / d,
+            "hydrodynamic_radius_at_half_d": history[0][1] / d,
+            "iterations": [[a_ / d, h / d] for a_, h in history], "nu": float(nu),
+            "tau_plus": lattice.tau_from_viscosity(float(nu)), "rel_tol": rel_tol}
 
 
 def _resolution(resolution: Any) -> int:

@@ -118,8 +118,9 @@ def drag_validation(
 ) -> dict[str, Any]:
     """``K`` of an SC array near solids fraction ``phi`` against Zick & Homsy (see module doc).
 
-    ``boundary``: ``bounce_back`` (the hydrodynamic radius calibrated as above) or ``psm``
-    (:mod:`.psm`; ``a_h`` is the input radius ``d/2``, no calibration).
+    ``boundary``: ``bounce_back`` or ``psm`` (:mod:`.psm`); the hydrodynamic radius of the
+    input radius ``d/2`` calibrated as above, for ``psm`` at the run's ``nu`` (its surface
+    moves with ``tau_+``, :func:`.radius.psm_input_radius`).
 
     The cell side is ``L = round(resolution (pi/(6 phi))^(1/3))`` nodes; the realised
     ``phi_h`` (from the calibrated ``a_h``) is what ``K`` is compared at.
@@ -129,12 +130,14 @@ def drag_validation(
     _check_resolution(resolution)
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
-    if boundary == "psm":
-        cal = None
-        a_h = 0.5 * resolution
+    if boundary == "psm":  # calibrated at this nu: the PSM's surface moves with tau
+        cal = dict(hydrodynamic_radius(int(resolution), 0.5 * int(resolution),
+                                       (0.25, 0.25, 0.25), nu=float(nu), magic=float(magic),
+                                       dtype=dtype, device=device, tol=float(tol),
+                                       max_steps=int(max_steps), boundary="psm"))
     else:
         cal = calibrate_radius(resolution, nu, magic, dtype, device, tol, max_steps)
-        a_h = cal["a_h"]
+    a_h = cal["a_h"]
     n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
     if n <= resolution + 1:
         raise ValueError(f"phi = {phi!r} gives a cell of {n} nodes, too small for resolution "
@@ -166,12 +169,11 @@ def drag_validation(
         "mach": run["superficial_velocity"] * math.sqrt(3.0),
         "force_balance_rel": run["force_me"] / run["force_balance"] - 1.0,
         "steps": run["steps"],
-        "converged": bool(run["converged"] and (cal is None or cal["run"]["converged"])),
-        "calibration": None if cal is None else {
-            "box_nodes": cal["n"], "steps": cal["run"]["steps"],
-            "K_input_radius": cal["run"]["force"] / (
-                6.0 * math.pi * cal["run"]["mu"] * 0.5 * resolution
-                * cal["run"]["superficial_velocity"])},
+        "converged": bool(run["converged"] and cal["run"]["converged"]),
+        "calibration": {"box_nodes": cal["n"], "steps": cal["run"]["steps"],
+                        "K_input_radius": cal["run"]["force"] / (
+                            6.0 * math.pi * cal["run"]["mu"] * 0.5 * resolution
+                            * cal["run"]["superficial_velocity"])},
         "boundary": boundary,
         "dtype": dtype,
         "device": device,
@@ -235,7 +237,9 @@ def settling_validation(
         raise ValueError(f"slip = {slip!r} must be in (0, 0.01] (lattice units)")
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
-    a_h = (0.5 * resolution if boundary == "psm"
+    a_h = (hydrodynamic_radius(int(resolution), 0.5 * int(resolution), (0.25, 0.25, 0.25),
+                               nu=float(nu), magic=float(magic), dtype=dtype, device=device,
+                               boundary="psm")["a_h"] if boundary == "psm"
            else calibrate_radius(resolution, nu, magic, dtype, device)["a_h"])
     n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
     if n <= resolution + 1:

@@ -95,8 +95,9 @@ def test_short_hcs_follows_hcst(boundary):
     cooling with a2 and the Wylie, Koch & Ladd thermal drag, a theory the DNS does not use):
     phi 0.2, e 0.9, Re_T0 5, L* 6 (83 spheres, 8 nodes per d) to t* 5, replicates 0 and 1 of
     seed 11. Measured with bounce-back: the replicates within -4.3% and +5.3% of it, their mean
-    within 2.4% (T falls to 0.35 by t* 5); with the partially saturated method (2026-12-25):
-    -2.8% and +8.4%, the mean within 4.0%; tolerance 7% on the mean."""
+    within 2.4% (T falls to 0.35 by t* 5); with the partially saturated method, its radius
+    calibrated at the run's tau (2026-12-25): -3.9% and +5.1%, the mean within 1.7% (with the
+    input radius d/2 uncalibrated it was 4.0%); tolerance 7% on the mean."""
     from hcsflow.backends.dns.hcs import run_hcs
     from hcsflow.kinetic import hcst
 
@@ -119,8 +120,8 @@ def test_hcs_follows_hcst(tmp_path, boundary):
     196 spheres scatter by +-5% per replicate (replicates 0, 1, 2 of seed 11, drift removed
     every t*, peaked at +14.4%, +15.8%, +6.5% at 9f67e00; the mean at +10.5%), so the target
     is applied to the mean of three, as for CFD-DEM. About 5 minutes on 2 cores. With the
-    partially saturated method (2026-12-25): -10.4%, -8.3%, -7.5%, the mean within 8.6%, in
-    2.5 minutes.
+    partially saturated method, its radius calibrated at the run's tau (2026-12-25): +8.9%,
+    +4.8%, +7.1%, the mean within 4.9% (uncalibrated, d/2: the mean -8.6%).
     """
     from hcsflow.backends.dns.hcs import run_hcs
     from hcsflow.kinetic import hcst
