@@ -170,8 +170,10 @@ def _draw_panel(ax: Any, rows: pd.DataFrame, x_name: str, dodge: float,
 def re_trend_notes(rows: pd.DataFrame) -> list[str]:
     """Where a method's ``L*_c`` falls as ``Re_T0`` rises at one (phi, e): the paper's Fig. 2
     trend is the opposite ("L*_c decreases with decreasing e and Re_T0"). Compared by the drawn
-    value (``L_c``, or the bound of an open condition); a fall that the bounds also show
-    (the higher Re_T0's upper bound below the lower one's lower bound) is called certain."""
+    value (``L_c``, or the bound of an open condition); where the higher Re_T0's condition is
+    open upwards (every size stable, ``L*_c`` only known to exceed its bound) no fall is read.
+    A fall that the bounds also show (the higher Re_T0's upper bound below the lower one's
+    lower bound) is called certain."""
     notes = []
     drawn = rows[rows["drawn"]]
     for (method, phi, e), part in drawn.groupby(["method", "phi", "restitution"], sort=True):
@@ -180,7 +182,9 @@ def re_trend_notes(rows: pd.DataFrame) -> list[str]:
         for (re_a, y_a, lo_a, _hi_a, arrow_a), (re_b, y_b, _lo_b, hi_b, arrow_b) in zip(
                 values[:-1], values[1:], strict=True):
             falls = float(y_b) < float(y_a)
-            if not falls or (arrow_a == "down" and arrow_b == "down"):
+            # an open condition at the higher Re_T0 (every size stable: L*_c above its bound)
+            # shows no fall; two open ones below the smallest size neither
+            if not falls or arrow_b == "up" or (arrow_a == "down" and arrow_b == "down"):
                 continue
             certain = np.isfinite(float(hi_b)) and np.isfinite(float(lo_a)) and (
                 float(hi_b) < float(lo_a) or (arrow_b == "down" and float(y_b) <= float(lo_a)))

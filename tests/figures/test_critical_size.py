@@ -198,3 +198,22 @@ def test_fig2_names_a_fall_against_the_papers_trend(tmp_path):
     assert "CFD-DEM at phi 0.3, e 0.8: L*_c falls from 15 at Re_T0 5 to 8" in result.caption
     assert "the bounds do not overlap" in result.caption
     assert "KT-TFM at phi" not in result.caption
+
+
+def test_fig2_reads_no_fall_into_a_condition_stable_at_every_size(tmp_path):
+    """L*_c > 24 at Re_T0 5 and > 20 at 10 (every size stable, as the CFD-DEM's phi 0.3, e 0.9
+    with the Gaussian kernel): the second is only bounded below, so no fall is named; a
+    bracketed 14 [12, 16] below an open > 20 is a fall, and certain."""
+    from hcsflow.figures.critical_size import fig2_critical_size_re
+    from tests.figures.synthetic import frame, summary_row
+
+    rows = [summary_row("cfd_dem", 0.3, 0.9, 5, status="all_stable", lower=24),
+            summary_row("cfd_dem", 0.3, 0.9, 10, status="all_stable", lower=20),
+            summary_row("cfd_dem", 0.3, 0.8, 5, status="all_stable", lower=20),
+            summary_row("cfd_dem", 0.3, 0.8, 10, status="bracketed", L_c=14, lower=12,
+                        upper=16)]
+    result = fig2_critical_size_re([frame(rows)], [tmp_path / "f.png"], phis=[0.3],
+                                   restitutions=[0.9, 0.8])
+    assert "e 0.9: L*_c falls" not in result.caption
+    assert "e 0.8: L*_c falls from 20 at Re_T0 5 to 14 at Re_T0 10" in result.caption
+    assert "the bounds do not overlap" in result.caption
