@@ -199,21 +199,38 @@ def coupled_stream_collide(f, lam_e: float, lam_o: float, pushed: bool, solid, o
     :func:`.bounce_back.sphere_forces` followed by :func:`.kernels_cpu.stream_collide` with the
     solid mask; the same forces up to the order of the sums.
     """
-    rows = _check_populations(f)
-    if solid.shape != f.shape[1:] or owner.shape != f.shape[1:]:
-        raise ValueError(f"solid {solid.shape} and owner {owner.shape} must have the shape "
-                         f"{f.shape[1:]} of the nodes")
-    n_p = positions.shape[0]
-    margin, span = box_span(radius)
-    if acc.shape != (n_p, span, 6):
-        raise ValueError(f"acc {acc.shape} must be sphere_sums({n_p}, {radius}): {(n_p, span, 6)}")
-    if margin >= f.shape[1]:
-        raise ValueError(f"radius = {radius} is too large for a box of {f.shape[1]} nodes")
+    rows, margin = checked_sweep_arguments(f, {"solid": solid, "owner": owner},
+                                           positions.shape[0], radius, acc)
     g = (0.0, 0.0, 0.0) if force is None else tuple(float(v) for v in force)
     _sweep(f, rows, float(lam_e), float(lam_o), g[0], g[1], g[2], force is not None,
            np.ascontiguousarray(solid), owner, positions, velocities, omegas, float(galilean),
            bool(pushed), margin, acc)
-    out_f = np.empty((n_p, 3))
-    out_t = np.empty((n_p, 3))
+    return sphere_totals(acc)
+
+
+def checked_sweep_arguments(f, maps: dict[str, np.ndarray], n_particles: int, radius: float,
+                            acc: np.ndarray) -> tuple[np.ndarray, int]:
+    """The checks a sweep with per-sphere sums makes of its arguments (ValueError naming the
+    one that does not fit): ``f`` a padded population array, each of ``maps`` (name -> array)
+    of the nodes' shape, ``acc`` of :func:`sphere_sums` and the sphere's box within the box.
+    Returns the rows with halos of ``f`` and the sums' ``margin`` (:func:`box_span`)."""
+    rows = _check_populations(f)
+    if any(m.shape != f.shape[1:] for m in maps.values()):
+        named = " and ".join(f"{name} {m.shape}" for name, m in maps.items())
+        raise ValueError(f"{named} must have the shape {f.shape[1:]} of the nodes")
+    margin, span = box_span(radius)
+    if acc.shape != (n_particles, span, 6):
+        raise ValueError(f"acc {acc.shape} must be sphere_sums({n_particles}, {radius}): "
+                         f"{(n_particles, span, 6)}")
+    if margin >= f.shape[1]:
+        raise ValueError(f"radius = {radius} is too large for a box of {f.shape[1]} nodes")
+    return rows, margin
+
+
+def sphere_totals(acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The force and torque on each sphere, (N, 3) each, from the per-plane sums ``acc``
+    (:func:`_reduce`, which zeroes ``acc`` for the next step)."""
+    out_f = np.empty((acc.shape[0], 3))
+    out_t = np.empty((acc.shape[0], 3))
     _reduce(acc, out_f, out_t)
     return out_f, out_t

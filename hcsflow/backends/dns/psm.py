@@ -38,12 +38,11 @@ import numpy as np
 from numba import prange
 
 from hcsflow.backends.dns.bounce_back import _wrap
-from hcsflow.backends.dns.coupled_sweep import _reduce, box_span
+from hcsflow.backends.dns.coupled_sweep import checked_sweep_arguments, sphere_totals
 from hcsflow.backends.dns.kernels_cpu import (
     W0,
     W1,
     W2,
-    _check_populations,
     _fill_halos,
     _flush_halos,
     _neighbour_planes,
@@ -459,20 +458,9 @@ def psm_stream_collide(f, lam_e: float, lam_o: float, pushed: bool, b: np.ndarra
     force density (Guo). Returns the hydrodynamic force and torque on each sphere, (N, 3)
     each (momentum per step).
     """
-    rows = _check_populations(f)
-    if b.shape != f.shape[1:] or owner.shape != f.shape[1:]:
-        raise ValueError(f"b {b.shape} and owner {owner.shape} must have the shape "
-                         f"{f.shape[1:]} of the nodes")
-    n_p = positions.shape[0]
-    margin, span = box_span(radius)
-    if acc.shape != (n_p, span, 6):
-        raise ValueError(f"acc {acc.shape} must be sphere_sums({n_p}, {radius}): {(n_p, span, 6)}")
-    if margin >= f.shape[1]:
-        raise ValueError(f"radius = {radius} is too large for a box of {f.shape[1]} nodes")
+    rows, margin = checked_sweep_arguments(f, {"b": b, "owner": owner}, positions.shape[0],
+                                           radius, acc)
     g = (0.0, 0.0, 0.0) if force is None else tuple(float(v) for v in force)
     _sweep(rows, owner, b, float(lam_e), float(lam_o), g[0], g[1], g[2], force is not None,
            bool(pushed), positions, velocities, omegas, margin, acc)
-    out_f = np.empty((n_p, 3))
-    out_t = np.empty((n_p, 3))
-    _reduce(acc, out_f, out_t)
-    return out_f, out_t
+    return sphere_totals(acc)

@@ -417,11 +417,13 @@ class Simulation:
         if self.boundary == "psm":
             from hcsflow.backends.dns import psm
 
-            if self._b is None:
+            if self._b is None:  # made once; every step refills them in place
                 self._b = np.zeros(self.shape)
+                self._eps = np.zeros(self.shape)
+                self.solid_host = np.zeros(self.shape, dtype=np.uint8)
             psm.solid_fraction(self.positions, self.radius,
-                               lattice.tau_from_viscosity(self.nu), self._b, self.owner)
-            self.solid_host = np.zeros(self.shape, dtype=np.uint8)
+                               lattice.tau_from_viscosity(self.nu), self._b, self.owner,
+                               self._eps)
             return
         solid_map.mark_owner(self.owner, self.positions, self.radius)
         self.solid_host = (self.owner >= 0).astype(np.uint8)
@@ -524,22 +526,18 @@ class Simulation:
             if n_p and not self.fixed:
                 self._dev.move(self)
             return
+        if n_p and self._sums is None:
+            from hcsflow.backends.dns.coupled_sweep import sphere_sums
+
+            self._sums = sphere_sums(n_p, self.radius)
         if n_p and self._b is not None:
             from hcsflow.backends.dns import psm
 
-            if self._sums is None:
-                from hcsflow.backends.dns.coupled_sweep import sphere_sums
-
-                self._sums = sphere_sums(n_p, self.radius)
             self.hydro_force, self.hydro_torque = psm.psm_stream_collide(
                 self.f, self.lam_e, self.lam_o, self.pushed, self._b, self.owner,
                 self.positions, self.velocities, self.omegas, self.radius, self._sums,
                 self.fluid_force)
         elif n_p:
-            if self._sums is None:
-                from hcsflow.backends.dns.coupled_sweep import sphere_sums
-
-                self._sums = sphere_sums(n_p, self.radius)
             self.hydro_force, self.hydro_torque = ops.coupled_stream_collide(
                 self.f, self.lam_e, self.lam_o, self.pushed, self.solid, self.owner,
                 self.positions, self.velocities, self.omegas, self.galilean, self.radius,

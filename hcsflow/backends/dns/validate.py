@@ -85,6 +85,7 @@ NU_MIN = 0.005
 def calibrate_radius(
     resolution: int, nu: float = 1.0 / 6.0, magic: float = lattice.DEFAULT_MAGIC,
     dtype: str = "float64", device: str = "cpu", tol: float = 1e-5, max_steps: int = 40000,
+    boundary: str = "bounce_back",
 ) -> dict[str, Any]:
     """Hydrodynamic radius ``a_h`` (lattice units) of a sphere of input radius ``resolution/2``.
 
@@ -95,7 +96,8 @@ def calibrate_radius(
     """
     return dict(hydrodynamic_radius(int(resolution), 0.5 * int(resolution), (0.25, 0.25, 0.25),
                                     nu=float(nu), magic=float(magic), dtype=dtype,
-                                    device=device, tol=float(tol), max_steps=int(max_steps)))
+                                    device=device, tol=float(tol), max_steps=int(max_steps),
+                                    boundary=boundary))
 
 
 def _check_resolution(resolution: int) -> None:
@@ -130,13 +132,8 @@ def drag_validation(
     _check_resolution(resolution)
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
-    if boundary == "psm":  # calibrated at this nu: the PSM's surface moves with tau
-        cal = dict(hydrodynamic_radius(int(resolution), 0.5 * int(resolution),
-                                       (0.25, 0.25, 0.25), nu=float(nu), magic=float(magic),
-                                       dtype=dtype, device=device, tol=float(tol),
-                                       max_steps=int(max_steps), boundary="psm"))
-    else:
-        cal = calibrate_radius(resolution, nu, magic, dtype, device, tol, max_steps)
+    # at this nu: bounce-back's surface does not move with tau (magic 3/16), the PSM's does
+    cal = calibrate_radius(resolution, nu, magic, dtype, device, tol, max_steps, boundary)
     a_h = cal["a_h"]
     n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
     if n <= resolution + 1:
@@ -237,10 +234,7 @@ def settling_validation(
         raise ValueError(f"slip = {slip!r} must be in (0, 0.01] (lattice units)")
     _check_lattice(nu, magic)
     t0 = time.perf_counter()
-    a_h = (hydrodynamic_radius(int(resolution), 0.5 * int(resolution), (0.25, 0.25, 0.25),
-                               nu=float(nu), magic=float(magic), dtype=dtype, device=device,
-                               boundary="psm")["a_h"] if boundary == "psm"
-           else calibrate_radius(resolution, nu, magic, dtype, device)["a_h"])
+    a_h = calibrate_radius(resolution, nu, magic, dtype, device, boundary=boundary)["a_h"]
     n = int(round(resolution * (math.pi / (6.0 * phi)) ** (1.0 / 3.0)))
     if n <= resolution + 1:
         raise ValueError(f"phi = {phi!r} gives a cell of {n} nodes, too small for resolution "
